@@ -1,0 +1,40 @@
+# map2 -- the paper's unseen test road: a limited curvature range concentrated in a few values
+# (|kappa| = 0.004, 0.006, 0.008 1/m, i.e. 0.8-1.5 m/s^2 at 50 km/h) joined by clothoids of
+# curvature rate 3e-4 1/m^2. About 100 s at 50 km/h. Hand-designed.
+name: map2
+lane_width_m: 3.5
+friction: 0.9
+segments:
+  - {length_m: 40, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 20, curvature_start_1pm: 0, curvature_end_1pm: 0.006}
+  - {length_m: 110, curvature_start_1pm: 0.006, curvature_end_1pm: 0.006}
+  - {length_m: 20, curvature_start_1pm: 0.006, curvature_end_1pm: 0}
+  - {length_m: 50, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 20, curvature_start_1pm: 0, curvature_end_1pm: -0.006}
+  - {length_m: 120, curvature_start_1pm: -0.006, curvature_end_1pm: -0.006}
+  - {length_m: 6.667, curvature_start_1pm: -0.006, curvature_end_1pm: -0.004}
+  - {length_m: 60, curvature_start_1pm: -0.004, curvature_end_1pm: -0.004}
+  - {length_m: 13.333, curvature_start_1pm: -0.004, curvature_end_1pm: 0}
+  - {length_m: 40, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 26.667, curvature_start_1pm: 0, curvature_end_1pm: 0.008}
+  - {length_m: 80, curvature_start_1pm: 0.008, curvature_end_1pm: 0.008}
+  - {length_m: 13.333, curvature_start_1pm: 0.008, curvature_end_1pm: 0.004}
+  - {length_m: 70, curvature_start_1pm: 0.004, curvature_end_1pm: 0.004}
+  - {length_m: 13.333, curvature_start_1pm: 0.004, curvature_end_1pm: 0}
+  - {length_m: 45, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 26.667, curvature_start_1pm: 0, curvature_end_1pm: -0.008}
+  - {length_m: 90, curvature_start_1pm: -0.008, curvature_end_1pm: -0.008}
+  - {length_m: 26.667, curvature_start_1pm: -0.008, curvature_end_1pm: 0}
+  - {length_m: 40, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 20, curvature_start_1pm: 0, curvature_end_1pm: 0.006}
+  - {length_m: 100, curvature_start_1pm: 0.006, curvature_end_1pm: 0.006}
+  - {length_m: 33.333, curvature_start_1pm: 0.006, curvature_end_1pm: -0.004}
+  - {length_m: 80, curvature_start_1pm: -0.004, curvature_end_1pm: -0.004}
+  - {length_m: 6.667, curvature_start_1pm: -0.004, curvature_end_1pm: -0.006}
+  - {length_m: 50, curvature_start_1pm: -0.006, curvature_end_1pm: -0.006}
+  - {length_m: 20, curvature_start_1pm: -0.006, curvature_end_1pm: 0}
+  - {length_m: 30, curvature_start_1pm: 0, curvature_end_1pm: 0}
+  - {length_m: 13.333, curvature_start_1pm: 0, curvature_end_1pm: 0.004}
+  - {length_m: 50, curvature_start_1pm: 0.004, curvature_end_1pm: 0.004}
+  - {length_m: 13.333, curvature_start_1pm: 0.004, curvature_end_1pm: 0}
+  - {length_m: 40.667, curvature_start_1pm: 0, curvature_end_1pm: 0}
