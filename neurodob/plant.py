@@ -1,0 +1,407 @@
+"""The MuJoCo plant: the car of ``assets/mjcf`` with the tyre model of :mod:`neurodob.tyre`.
+
+:func:`build_spec` loads ``scene.xml`` with :class:`mujoco.MjSpec`, rebuilds masses, geometry,
+suspension and steering servo from a :class:`~neurodob.plant_config.PlantConfig`, and adds the road
+visuals; :class:`Plant` steps it at the control period with a steering actuator model (delay,
+rate limit, first-order lag), a speed controller on the driven (front) wheels, crosswind, and the
+tyre forces applied between ``mj_step1`` and ``mj_step2`` at every physics step.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from neurodob import signals as S
+from neurodob import tyre
+from neurodob.errors import InputError, NeurodobError
+from neurodob.plant_config import PlantConfig, load_plant
+
+G = 9.81  # [m/s^2]
+ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
+if not ASSET_DIR.is_dir():  # installed as a wheel: assets are packaged inside neurodob
+    ASSET_DIR = Path(__file__).resolve().parent / "assets" / "mjcf"
+SCENE_XML = ASSET_DIR / "scene.xml"
+CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
+SPRING_DESIGN_ROLL_INERTIA_RATIO = 0.30   # sprung roll inertia / yaw inertia (typical hatchback)
+SPRING_DESIGN_PITCH_INERTIA_RATIO = 1.05  # sprung pitch inertia / yaw inertia
+FRONT_HUB_MASS_KG = 1.0                   # part of wheel_mass_kg carried by the suspension slider
+
+
+class PlantDivergence(NeurodobError):
+    """The physics produced non-finite values or MuJoCo warnings; the episode must end."""
+
+
+def static_loads_n(cfg: PlantConfig) -> np.ndarray:
+    """Static normal load per tyre (FL, FR, RL, RR) [N] of the *nominal* vehicle."""
+    v = cfg.vehicle
+    m = v.mass_kg
+    front = m * G * v.lr_m / (2 * v.wheelbase_m)
+    rear = m * G * v.lf_m / (2 * v.wheelbase_m)
+    return np.array([front, front, rear, rear])
+
+
+def build_spec(cfg: PlantConfig, road=None) -> mujoco.MjSpec:
+    """``scene.xml`` with the car rebuilt from ``cfg`` (and the road's visuals if ``road`` is given)."""
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+    v = cfg.vehicle
+    m_total = v.mass_kg * v.mass_scale
+    iz_total = v.yaw_inertia_kgm2 * v.inertia_scale
+    mw, r, h, half_t = v.wheel_mass_kg, v.wheel_radius_m, v.cg_height_m, 0.5 * v.track_width_m
+    m_c = m_total - 4 * mw
+    xs = np.array([v.lf_m, v.lf_m, -v.lr_m, -v.lr_m])
+    ys = np.array([half_t, -half_t, half_t, -half_t])
+    # chassis CoM such that the whole car's CG is at the chassis frame origin
+    x_c = -mw * xs.sum() / m_c
+    z_c = -4 * mw * (r - h) / m_c
+    wheel_izz = 0.4 * mw * r * r  # solid sphere (the front hub's share differs negligibly)
+    izz_c = iz_total - m_c * x_c**2 - np.sum(wheel_izz + mw * (xs**2 + ys**2))
+    if izz_c <= 0:
+        raise InputError(f"vehicle.yaw_inertia_kgm2 = {iz_total:g} is too small for the wheel masses")
+    chassis = spec.body("chassis")
+    chassis.pos = [0.0, 0.0, h]
+    chassis.ipos = [x_c, 0.0, z_c]
+    chassis.mass = m_c
+    chassis.inertia = [SPRING_DESIGN_ROLL_INERTIA_RATIO * iz_total,
+                       SPRING_DESIGN_PITCH_INERTIA_RATIO * iz_total, izz_c]
+    chassis.explicitinertial = True
+    # suspension: ride frequency of the sprung mass per corner, preloaded to static ride height
+    f_static = static_loads_n(cfg) * v.mass_scale
+    omega = 2 * math.pi * cfg.suspension.ride_frequency_hz
+    for i, corner in enumerate(CORNERS):
+        hub = spec.body(f"{corner}_hub")
+        hub.pos = [xs[i], ys[i], r - h]
+        sprung_n = f_static[i] - mw * G
+        m_s = sprung_n / G
+        k = m_s * omega**2
+        joint = spec.joint(f"{corner}_suspension")
+        joint.stiffness = [k, 0.0, 0.0]
+        joint.damping = [2 * cfg.suspension.damping_ratio * math.sqrt(k * m_s), 0.0, 0.0]
+        joint.springref = -sprung_n / k
+        for gname in (f"{corner}_wheel",):
+            geom = spec.geom(gname)
+            geom.size = [r, 0, 0]
+            geom.mass = mw - FRONT_HUB_MASS_KG if corner.startswith("front") else mw
+        spec.geom(f"{corner}_tyre").size = [r, 0.1, 0]
+        spec.site(f"{corner}_wheel_site").size = [r + 0.03, 0, 0]
+    for corner in CORNERS[:2]:
+        spec.body(f"{corner}_hub").mass = FRONT_HUB_MASS_KG
+        joint = spec.joint(f"{corner}_steer")
+        joint.range = [-cfg.steering.max_angle_rad - 0.05, cfg.steering.max_angle_rad + 0.05]
+        act = spec.actuator(f"{corner}_steer")
+        act.ctrlrange = [-cfg.steering.max_angle_rad, cfg.steering.max_angle_rad]
+        kp = cfg.steering.servo_kp_nmprad
+        act.gainprm[0] = kp
+        act.biasprm[1] = -kp
+    spec.option.timestep = cfg.simulation.physics_timestep_s
+    if road is not None:
+        from neurodob.road_visual import add_road_to_spec
+        add_road_to_spec(spec, road)
+    return spec
+
+
+def build_model(cfg: PlantConfig | str | None = None, road=None) -> mujoco.MjModel:
+    """Compiled :class:`mujoco.MjModel` of the car (and road visuals) for ``cfg``."""
+    return build_spec(load_plant(cfg), road).compile()
+
+
+def compiled_mass_properties(model: mujoco.MjModel) -> dict:
+    """Total mass [kg], CG position [m] and yaw inertia about the CG [kg m^2] of the compiled car."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    root = model.body("chassis").id
+    bodies = [b for b in range(model.nbody) if b == root or _is_descendant(model, b, root)]
+    masses = model.body_mass[bodies]
+    com = (masses[:, None] * data.xipos[bodies]).sum(0) / masses.sum()
+    izz = 0.0
+    for b, mb in zip(bodies, masses):
+        rot = data.ximat[b].reshape(3, 3)
+        inertia_world = rot @ np.diag(model.body_inertia[b]) @ rot.T
+        d = data.xipos[b] - com
+        izz += inertia_world[2, 2] + mb * (d[0] ** 2 + d[1] ** 2)
+    return {"mass_kg": float(masses.sum()), "cg_m": com, "yaw_inertia_kgm2": float(izz)}
+
+
+def _is_descendant(model, body, root) -> bool:
+    while body > 0:
+        body = model.body_parentid[body]
+        if body == root:
+            return True
+    return False
+
+
+class Plant:
+    """The car on a road, stepped at the control period.
+
+    Parameters
+    ----------
+    cfg : PlantConfig, profile name or YAML path (default ``default``).
+    road : a road (anything :func:`neurodob.road.load_road` takes) or None for open ground.
+    seed : int or SeedSequence for the gusts (the only random part of the plant).
+    """
+
+    def __init__(self, cfg=None, road=None, seed=None):
+        self.cfg = load_plant(cfg)
+        if road is not None:
+            from neurodob.road import FrenetTracker, load_road
+            road = load_road(road)
+            self.tracker = FrenetTracker(road)
+        else:
+            self.tracker = None
+        self.road = road
+        self.model = build_model(self.cfg, road)
+        self.data = mujoco.MjData(self.model)
+        tyre.warm_up()
+        m = self.model
+        c = self.cfg
+        self.n_substeps = c.simulation.n_substeps
+        self.control_timestep_s = c.simulation.control_timestep_s
+        self.physics_timestep_s = c.simulation.physics_timestep_s
+        T = tyre
+        idx = np.zeros(T.N_IDX, np.int64)
+        idx[T.I_VEL:T.I_VEL + 4] = [m.sensor_adr[m.sensor(f"{k}_velocity").id] for k in CORNERS]
+        idx[T.I_LOAD:T.I_LOAD + 4] = [m.sensor_adr[m.sensor(f"{k}_load").id] for k in CORNERS]
+        idx[T.I_SITE:T.I_SITE + 4] = [m.site(f"{k}_wheel_site").id for k in CORNERS]
+        idx[T.I_BODY:T.I_BODY + 4] = [int(m.geom_bodyid[m.geom(f"{k}_wheel").id]) for k in CORNERS]
+        self._tyre_idx = idx
+        prm = np.zeros(T.N_PRM)
+        prm[T.P_MODEL] = T.MODEL_LINEAR if c.tyre.model == "linear" else T.MODEL_MAGIC_FORMULA
+        prm[T.P_Q_LOAD] = c.tyre.load_sensitivity
+        prm[T.P_SHAPE_C] = c.tyre.shape_c
+        prm[T.P_CURV_E] = c.tyre.curvature_e
+        prm[T.P_SIGMA] = c.tyre.relaxation_length_m
+        prm[T.P_RADIUS] = c.vehicle.wheel_radius_m
+        prm[T.P_DT] = self.physics_timestep_s
+        cf = c.tyre.cornering_stiffness_front_npr * c.tyre.stiffness_scale
+        cr = c.tyre.cornering_stiffness_rear_npr * c.tyre.stiffness_scale
+        prm[T.P_C0:T.P_C0 + 4] = (cf, cf, cr, cr)
+        prm[T.P_FZ0:T.P_FZ0 + 4] = static_loads_n(c)
+        prm[T.P_MU:T.P_MU + 4] = c.tyre.friction
+        self._tyre_prm = prm
+        self._mu = prm[T.P_MU:T.P_MU + 4]          # views into the packed array
+        self._fx_cmd = prm[T.P_FX_CMD:T.P_FX_CMD + 4]
+        self._tyre_state = np.zeros((5, 4))
+        self._alpha_eff = self._tyre_state[T.S_ALPHA_EFF]
+        self._fy = self._tyre_state[T.S_FY]
+        self._fx = self._tyre_state[T.S_FX]
+        self._fz = self._tyre_state[T.S_FZ]
+        self._chassis_id = m.body("chassis").id
+        self._steer_qadr = np.array([m.jnt_qposadr[m.joint(f"{k}_steer").id] for k in CORNERS[:2]])
+        self._max_steer = c.steering.max_angle_rad
+        self._delay_steps = int(round(c.steering.delay_s / self.control_timestep_s))
+        self._lag_k = (1.0 - math.exp(-self.control_timestep_s / c.steering.lag_s)) if c.steering.lag_s > 0 else 1.0
+        self._rate_step = c.steering.rate_limit_radps * self.control_timestep_s if c.steering.rate_limit_radps > 0 else math.inf
+        self._speed_ref = c.speed.speed_mps
+        self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, seed=None, s0_m: float = 0.0, e_y0_m: float = 0.0, e_psi0_rad: float = 0.0) -> None:
+        """Put the car on the road at arc length ``s0_m`` (offset ``e_y0_m``, heading error ``e_psi0_rad``)
+        at the commanded speed, wheels straight, suspension at static ride height."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        if self.road is not None:
+            x0, y0 = self.road.position(s0_m)
+            psi_r = float(self.road.heading_at(s0_m))
+            x0 = float(x0) - math.sin(psi_r) * e_y0_m
+            y0 = float(y0) + math.cos(psi_r) * e_y0_m
+            psi0 = psi_r + e_psi0_rad
+            self.tracker.reset(s0_m)
+        else:
+            x0 = y0 = 0.0
+            psi0 = e_psi0_rad
+        d.qpos[0:3] = (x0, y0, self.cfg.vehicle.cg_height_m)
+        d.qpos[3:7] = (math.cos(psi0 / 2), 0.0, 0.0, math.sin(psi0 / 2))
+        v = self._speed_ref
+        d.qvel[0:3] = (v * math.cos(psi0), v * math.sin(psi0), 0.0)
+        mujoco.mj_forward(m, d)
+        self._alpha_eff[:] = 0.0
+        self._speed_int = 0.0
+        self._steer_target = 0.0
+        self._steer_buffer = [0.0] * (self._delay_steps + 1)
+        self._buf_i = 0
+        self.time_s = 0.0
+        self._wind_force_n = 0.0
+        self._setup_gusts(seed)
+        self._update_friction()
+
+    def _setup_gusts(self, seed) -> None:
+        w = self.cfg.wind
+        self._gusts = []
+        if w.gust_force_n == 0.0:
+            return
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        rng = np.random.default_rng(ss)
+        t = float(rng.exponential(w.gust_interval_s))
+        while t < 3600.0:
+            self._gusts.append((t, float(rng.choice([-1.0, 1.0]))))
+            t += w.gust_duration_s + float(rng.exponential(w.gust_interval_s))
+
+    def wind_force_at(self, t_s: float) -> float:
+        """Lateral crosswind force on the body at time ``t_s`` [N] (body +y, i.e. to the left)."""
+        w = self.cfg.wind
+        f = w.steady_force_n
+        for t0, sign in self._gusts:
+            if t0 > t_s:
+                break
+            if t_s < t0 + w.gust_duration_s:
+                f += sign * w.gust_force_n * 0.5 * (1.0 - math.cos(2 * math.pi * (t_s - t0) / w.gust_duration_s))
+        return f
+
+    def _update_friction(self) -> None:
+        if self.road is not None and self.road.has_segment_friction:
+            s = self.tracker.s_m
+            self._mu[:] = self.road.friction_at(s)
+        elif self.road is not None:
+            self._mu[:] = self.road.friction if self.road.friction_override else self.cfg.tyre.friction
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, steer_cmd_rad: float) -> None:
+        """Advance one control period with the commanded road-wheel angle [rad].
+
+        The command is clipped to the actuator range, delayed, rate limited and lagged; a non-finite
+        command raises :class:`~neurodob.errors.InputError` before anything reaches MuJoCo.
+        """
+        u = float(steer_cmd_rad)
+        if not math.isfinite(u):
+            raise InputError(f"steering command must be finite, got {steer_cmd_rad!r}")
+        lim = self._max_steer
+        u = lim if u > lim else (-lim if u < -lim else u)
+        # transport delay (ring buffer of control steps)
+        buf = self._steer_buffer
+        buf[self._buf_i] = u
+        self._buf_i = (self._buf_i + 1) % len(buf)
+        u_del = buf[self._buf_i]
+        # rate limit, then first-order lag
+        du = u_del - self._steer_target
+        step = self._rate_step
+        du = step if du > step else (-step if du < -step else du)
+        self._steer_target += self._lag_k * du
+        d, m = self.data, self.model
+        d.ctrl[0] = d.ctrl[1] = self._steer_target
+        # longitudinal: PI speed hold on the front (driven) wheels plus rolling resistance
+        qv = d.qvel
+        qp = d.qpos
+        cpsi, spsi = self._cos_sin_yaw(qp)
+        vx = qv[0] * cpsi + qv[1] * spsi
+        err = self._speed_ref - vx
+        self._speed_int += err * self.control_timestep_s
+        sc = self.cfg.speed
+        drive = self._rr_force + sc.kp_n_per_mps * err + sc.ki_n_per_m * self._speed_int
+        rr = self.cfg.tyre.rolling_resistance
+        fz = self._fz
+        fx = self._fx_cmd
+        fx[0] = 0.5 * drive - rr * fz[0]
+        fx[1] = 0.5 * drive - rr * fz[1]
+        fx[2] = -rr * fz[2]
+        fx[3] = -rr * fz[3]
+        # crosswind on the chassis, lateral in the body frame
+        fw = self.wind_force_at(self.time_s) if self._gusts or self.cfg.wind.steady_force_n else 0.0
+        xf = d.xfrc_applied
+        xf[self._chassis_id, 0] = -spsi * fw
+        xf[self._chassis_id, 1] = cpsi * fw
+        self._wind_force_n = fw
+        sd, sx, prm, idx, st = d.sensordata, d.site_xmat, self._tyre_prm, self._tyre_idx, self._tyre_state
+        step1, step2, tyre_step = mujoco.mj_step1, mujoco.mj_step2, tyre.tyre_step
+        for _ in range(self.n_substeps):
+            step1(m, d)
+            tyre_step(sd, sx, xf, prm, idx, st)
+            step2(m, d)
+        self.time_s += self.control_timestep_s
+        if not math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[5]) or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")
+        if self._update_mu:
+            self._update_friction()
+
+    @property
+    def _update_mu(self) -> bool:
+        return self.road is not None and self.road.has_segment_friction
+
+    @staticmethod
+    def _cos_sin_yaw(qp) -> tuple[float, float]:
+        w, x, y, z = qp[3], qp[4], qp[5], qp[6]
+        c = 1.0 - 2.0 * (y * y + z * z)
+        s = 2.0 * (w * z + x * y)
+        n = math.hypot(c, s)
+        return c / n, s / n
+
+    # ------------------------------------------------------------------ accessors
+    def pose(self) -> tuple[float, float, float]:
+        """World (x [m], y [m], yaw [rad]) of the chassis frame (the CG)."""
+        qp = self.data.qpos
+        c, s = self._cos_sin_yaw(qp)
+        return float(qp[0]), float(qp[1]), math.atan2(s, c)
+
+    def body_velocity(self) -> tuple[float, float, float]:
+        """(v_x [m/s], v_y [m/s], r [rad/s]) in the horizontal body frame."""
+        qv = self.data.qvel
+        c, s = self._cos_sin_yaw(self.data.qpos)
+        return (qv[0] * c + qv[1] * s, -qv[0] * s + qv[1] * c, self._yaw_rate())
+
+    def _yaw_rate(self) -> float:
+        # free-joint angular velocity is in the body frame; project it on world z
+        d = self.data
+        xm = d.xmat[self._chassis_id]
+        qv = d.qvel
+        return xm[6] * qv[3] + xm[7] * qv[4] + xm[8] * qv[5]
+
+    def speed_mps(self) -> float:
+        return self.body_velocity()[0]
+
+    def yaw_rate_radps(self) -> float:
+        return self._yaw_rate()
+
+    def steer_applied_rad(self) -> float:
+        """Mean road-wheel angle of the two front wheels [rad]."""
+        q = self.data.qpos
+        return 0.5 * (q[self._steer_qadr[0]] + q[self._steer_qadr[1]])
+
+    def tyre_forces_n(self) -> np.ndarray:
+        """(4, 3) wheel-frame forces [Fx, Fy, Fz] for FL, FR, RL, RR [N] from the last physics step."""
+        return np.stack([self._fx, self._fy, self._fz], axis=1).copy()
+
+    def slip_angles_rad(self) -> np.ndarray:
+        """Effective (relaxed) slip angles of FL, FR, RL, RR [rad]."""
+        return self._alpha_eff.copy()
+
+    def kinematic_slip_angles_rad(self) -> np.ndarray:
+        """Instantaneous slip angles from the wheel-frame velocity, before relaxation [rad]."""
+        return self._tyre_state[tyre.S_ALPHA].copy()
+
+    def normal_loads_n(self) -> np.ndarray:
+        return self._fz.copy()
+
+    def wind_force_n(self) -> float:
+        return self._wind_force_n
+
+    def observation(self, out: np.ndarray | None = None, preview_m: float = 20.0) -> np.ndarray:
+        """The signals vector (:mod:`neurodob.signals`); road terms are 0 without a road."""
+        if out is None:
+            out = np.zeros(S.N_OBS)
+        x, y, psi = self.pose()
+        vx, vy, r = self.body_velocity()
+        out[S.SPEED] = vx
+        out[S.YAW_RATE] = r
+        out[S.STEER_APPLIED] = self.steer_applied_rad()
+        out[S.X] = x
+        out[S.Y] = y
+        out[S.PSI] = psi
+        out[S.V_Y] = vy
+        out[S.TIME] = self.time_s
+        if self.tracker is not None:
+            s, e_y, e_y_dot, e_psi, e_psi_dot, kappa = self.tracker.update(x, y, psi, vx, vy, r)
+            out[S.S] = s
+            out[S.E_Y] = e_y
+            out[S.E_Y_DOT] = e_y_dot
+            out[S.E_PSI] = e_psi
+            out[S.E_PSI_DOT] = e_psi_dot
+            out[S.KAPPA] = kappa
+            out[S.KAPPA_PREVIEW] = self.tracker.curvature_ahead(preview_m)
+        return out
+
+    @property
+    def road_done(self) -> bool:
+        return self.tracker is not None and self.tracker.done

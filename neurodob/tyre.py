@@ -1,0 +1,113 @@
+"""Tyre force model, compiled with numba (it runs once per physics step for four tyres).
+
+Per tyre, in the wheel frame (x along the wheel heading, y to its left):
+
+* slip angle ``alpha = -atan2(v_y, max(|v_x|, v_min))`` [rad], lagged by a first-order relaxation
+  length sigma: ``alpha_eff += (1 - exp(-|v_x| dt / sigma)) (alpha - alpha_eff)``;
+* cornering stiffness with load sensitivity ``C(Fz) = C0 (Fz/Fz0) (1 + q (1 - Fz/Fz0))`` [N/rad],
+  equal to C0 at the static load Fz0 (the paper's per-tyre value);
+* ``linear`` model: ``Fy = C0 alpha_eff`` (constant stiffness: what the bicycle model assumes);
+  ``magic_formula``: ``Fy = D sin(C atan(B a - E (B a - atan(B a))))`` with ``D = sqrt((mu Fz)^2 - Fx^2)``
+  (friction circle) and ``B = C(Fz) / (C D)`` so that the slope at zero slip is C(Fz);
+* longitudinal force ``Fx`` (drive and rolling resistance) limited to the friction circle.
+
+Forces are applied as ``xfrc_applied`` on the wheel bodies: the force at the contact patch, i.e. the
+force at the wheel centre plus the moment of lifting it by the wheel radius (so roll and pitch
+moments come out right).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+MODEL_LINEAR = 0
+MODEL_MAGIC_FORMULA = 1
+V_MIN_MPS = 1.0  # slip angles are computed with |v_x| >= this [m/s]
+
+
+# layout of the packed parameter array ``prm`` (float64) and index array ``idx`` (int64)
+P_MODEL, P_Q_LOAD, P_SHAPE_C, P_CURV_E, P_SIGMA, P_RADIUS, P_DT = range(7)
+P_C0, P_FZ0, P_MU, P_FX_CMD = 7, 11, 15, 19          # four values each (FL, FR, RL, RR)
+N_PRM = 23
+I_VEL, I_LOAD, I_SITE, I_BODY = 0, 4, 8, 12          # four indices each
+N_IDX = 16
+# rows of the per-tyre state array ``st`` (5 x 4)
+S_ALPHA_EFF, S_FY, S_FX, S_FZ, S_ALPHA = range(5)
+
+
+@njit(cache=True, fastmath=False)
+def tyre_step(sensordata, site_xmat, xfrc, prm, idx, st):
+    """Compute and apply the four tyre forces from the packed parameters; updates ``st`` in place."""
+    model_kind = int(prm[P_MODEL])
+    q_load = prm[P_Q_LOAD]
+    shape_c = prm[P_SHAPE_C]
+    curv_e = prm[P_CURV_E]
+    sigma_m = prm[P_SIGMA]
+    radius_m = prm[P_RADIUS]
+    dt = prm[P_DT]
+    for i in range(4):
+        a = idx[I_VEL + i]
+        vx = sensordata[a]
+        vy = sensordata[a + 1]
+        fz = sensordata[idx[I_LOAD + i]]
+        if fz < 0.0:
+            fz = 0.0
+        avx = abs(vx)
+        alpha = -math.atan2(vy, max(avx, V_MIN_MPS))
+        if sigma_m > 0.0:
+            k = 1.0 - math.exp(-max(avx, V_MIN_MPS) * dt / sigma_m)
+            st[S_ALPHA_EFF, i] += k * (alpha - st[S_ALPHA_EFF, i])
+        else:
+            st[S_ALPHA_EFF, i] = alpha
+        al = st[S_ALPHA_EFF, i]
+        fmax = prm[P_MU + i] * fz
+        fx = prm[P_FX_CMD + i]
+        lim = 0.98 * fmax
+        if fx > lim:
+            fx = lim
+        elif fx < -lim:
+            fx = -lim
+        if fz <= 0.0:
+            fy = 0.0
+            fx = 0.0
+        elif model_kind == MODEL_LINEAR:
+            fy = prm[P_C0 + i] * al
+        else:
+            r = fz / prm[P_FZ0 + i]
+            c_alpha = prm[P_C0 + i] * r * (1.0 + q_load * (1.0 - r))
+            if c_alpha < 0.0:
+                c_alpha = 0.0
+            d = math.sqrt(max(fmax * fmax - fx * fx, 1e-9))
+            b = c_alpha / (shape_c * d)
+            ba = b * al
+            fy = d * math.sin(shape_c * math.atan(ba - curv_e * (ba - math.atan(ba))))
+        # wheel axes in world coordinates (columns of the site frame)
+        s = idx[I_SITE + i]
+        ex0 = site_xmat[s, 0]
+        ex1 = site_xmat[s, 3]
+        ey0 = site_xmat[s, 1]
+        ey1 = site_xmat[s, 4]
+        fwx = ex0 * fx + ey0 * fy
+        fwy = ex1 * fx + ey1 * fy
+        bi = idx[I_BODY + i]
+        xfrc[bi, 0] = fwx
+        xfrc[bi, 1] = fwy
+        xfrc[bi, 2] = 0.0
+        # moment of moving the force from the wheel centre down to the contact patch: r x F, r=(0,0,-R)
+        xfrc[bi, 3] = radius_m * fwy
+        xfrc[bi, 4] = -radius_m * fwx
+        xfrc[bi, 5] = 0.0
+        st[S_FY, i] = fy
+        st[S_FX, i] = fx
+        st[S_FZ, i] = fz
+        st[S_ALPHA, i] = alpha
+
+
+def warm_up() -> None:
+    """Compile (or load from cache) the kernel once, outside any timed loop."""
+    prm = np.zeros(N_PRM)
+    prm[P_FZ0:P_FZ0 + 4] = 1.0
+    idx = np.concatenate([np.arange(4) * 3, np.arange(4) + 12, np.arange(4), np.arange(4)]).astype(np.int64)
+    tyre_step(np.zeros(16), np.eye(3).reshape(1, 9).repeat(4, 0), np.zeros((4, 6)), prm, idx, np.zeros((5, 4)))

@@ -1,0 +1,144 @@
+"""The MuJoCo plant against the parameters and the bicycle model."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from neurodob.bicycle import BicycleModel
+from neurodob.cli import main
+from neurodob.errors import ConfigError, InputError
+from neurodob.plant import Plant, build_model, compiled_mass_properties, static_loads_n
+from neurodob.plant_check import steady_state
+from neurodob.plant_config import load_plant, plant_names
+
+
+@pytest.mark.parametrize("profile", ["nominal", "default"])
+def test_compiled_mass_and_yaw_inertia_match_parameters(profile):
+    cfg = load_plant(profile)
+    props = compiled_mass_properties(build_model(cfg))
+    assert props["mass_kg"] == pytest.approx(cfg.vehicle.mass_kg, rel=5e-3)
+    assert props["yaw_inertia_kgm2"] == pytest.approx(cfg.vehicle.yaw_inertia_kgm2, rel=5e-3)
+    assert props["cg_m"][0] == pytest.approx(0.0, abs=1e-6)  # CG l_f behind the front axle
+    assert props["cg_m"][2] == pytest.approx(cfg.vehicle.cg_height_m, abs=1e-6)
+
+
+def test_mass_and_inertia_scale_reach_the_compiled_model():
+    cfg = load_plant("default").replace(**{"vehicle.mass_scale": 1.2, "vehicle.inertia_scale": 1.1})
+    props = compiled_mass_properties(build_model(cfg))
+    assert props["mass_kg"] == pytest.approx(1.2 * 1274.0, rel=5e-3)
+    assert props["yaw_inertia_kgm2"] == pytest.approx(1.1 * 1523.0, rel=5e-3)
+
+
+def test_static_tyre_loads_follow_the_weight_distribution():
+    plant = Plant("default")
+    for _ in range(100):
+        plant.step(0.0)
+    expected = static_loads_n(plant.cfg)
+    assert expected[0] == pytest.approx(3786, abs=2)
+    np.testing.assert_allclose(plant.normal_loads_n(), expected, rtol=0.02)
+
+
+def test_random_steering_raises_no_mujoco_warning():
+    plant = Plant("default", seed=0)
+    rng = np.random.default_rng(np.random.SeedSequence(7))
+    lim = plant.cfg.steering.max_angle_rad
+    cmd = 0.0
+    for k in range(2000):  # 20 s
+        if k % 25 == 0:
+            target = rng.uniform(-lim, lim)
+        cmd = target
+        plant.step(cmd)
+    assert all(w.number == 0 for w in plant.data.warning), [w.number for w in plant.data.warning]
+    assert np.all(np.isfinite(plant.data.qpos))
+
+
+@pytest.mark.parametrize("steer_rad", [0.005, 0.01, 0.02])
+def test_nominal_plant_matches_bicycle_yaw_gain(steer_rad):
+    plant = Plant("nominal")
+    ss = steady_state(plant, steer_rad)
+    gain = ss["yaw_rate_radps"] / steer_rad
+    assert gain == pytest.approx(BicycleModel().yaw_rate_gain(), rel=0.02)
+
+
+def _gain_falloff_lat_accel(friction):
+    """Lateral acceleration where the steady yaw gain has fallen 5% below its small-steer value."""
+    cfg = load_plant("default").replace(**{"tyre.friction": friction})
+    plant = Plant(cfg)
+    g0 = steady_state(plant, 0.005, settle_s=4.0)["yaw_rate_radps"] / 0.005
+    for d in np.geomspace(0.01, 0.2, 12):
+        ss = steady_state(plant, float(d), settle_s=4.0)
+        if ss["yaw_rate_radps"] / d < 0.95 * g0:
+            return ss["lat_accel_mps2"]
+    return math.inf
+
+
+def test_low_friction_saturates_at_lower_lateral_acceleration():
+    ay_low = _gain_falloff_lat_accel(0.4)
+    ay_high = _gain_falloff_lat_accel(0.9)
+    assert ay_low < 0.7 * ay_high
+    assert ay_low < 0.4 * 9.81  # cannot exceed the friction limit
+
+
+def _gusty_run(seed):
+    cfg = load_plant("default").replace(**{"wind.gust_force_n": 800.0, "wind.gust_interval_s": 1.0})
+    plant = Plant(cfg, seed=seed)
+    out = []
+    for k in range(300):
+        plant.step(0.01 * math.sin(0.02 * k))
+        out.append(plant.data.qpos.copy())
+    return np.array(out)
+
+
+def test_same_seed_gives_identical_trajectories():
+    a, b, c = _gusty_run(3), _gusty_run(3), _gusty_run(4)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_steering_is_refused_before_mujoco(bad):
+    plant = Plant("nominal")
+    qpos = plant.data.qpos.copy()
+    with pytest.raises(InputError, match="steering command must be finite"):
+        plant.step(bad)
+    assert np.array_equal(plant.data.qpos, qpos)
+
+
+def test_shipped_profiles_load():
+    assert {"nominal", "default"} <= set(plant_names())
+    assert load_plant("nominal").tyre.model == "linear"
+
+
+@pytest.mark.parametrize("text, field", [
+    ("tyre: {frictoin: 0.5}\n", "tyre.frictoin"),
+    ("tyre: {friction: high}\n", "tyre.friction"),
+    ("tyre: {friction: 7.0}\n", "tyre.friction"),
+    ("steering: {lag_s: -0.1}\n", "steering.lag_s"),
+    ("tyre: {model: cubic}\n", "tyre.model"),
+    ("simulation: {physics_timestep_s: 0.003}\n", "control_timestep_s"),
+], ids=["unknown-key", "wrong-type", "out-of-range", "negative-lag", "bad-literal", "not-multiple"])
+def test_bad_plant_files_are_rejected_with_the_field_named(tmp_path, capsys, text, field):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        load_plant(str(path))
+    assert main(["plant-check", "--plant", str(path)]) != 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err and str(path) in err
+
+
+def test_unknown_plant_name_lists_the_profiles(capsys):
+    assert main(["plant-check", "--plant", "sporty"]) != 0
+    err = capsys.readouterr().err
+    assert "nominal" in err and "default" in err
+
+
+def test_plant_check_json_for_the_nominal_plant(capsys):
+    import json
+
+    assert main(["plant-check", "--plant", "nominal", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert 0.98 <= res["yaw_rate_gain_ratio"] <= 1.02
+    assert res["understeer_gradient_sim"] == pytest.approx(res["understeer_gradient_bicycle"], rel=0.05)
+    assert res["steps_per_second"] > 0 and res["bare_mj_step_per_second"] > 0
