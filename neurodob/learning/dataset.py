@@ -1,0 +1,284 @@
+"""Dataset files and the paper's preprocessing (synchronisation, outlier removal, standardisation).
+
+File format (``.npz``, written atomically): one 1-D float64 array per column, all of one length,
+plus ``metadata``, a 0-d unicode array holding a JSON object with at least ``format``
+(``"neurodob-dataset"``), ``format_version`` (:data:`FORMAT_VERSION`) and ``package_versions``;
+producers add ``road``, ``driver``, ``plant``, ``seed`` and whatever else documents the data.
+
+Columns (units in ``COLUMN_UNITS``): ``time_s, s_m, kappa_1pm, speed_mps, e_y, e_y_dot, e_psi,
+e_psi_dot, delta_lqr, delta_d`` and optionally ``kappa_preview_1pm``. Only :data:`REQUIRED_COLUMNS`
+are mandatory (a vehicle log knows no curvature: its ``kappa_1pm`` is NaN).
+
+Preprocessing (:func:`preprocess`), applied per dataset file and per continuous segment:
+
+1. *Synchronisation*: the time base is split into segments wherever time does not increase or jumps
+   by more than 1.5 nominal steps (the nominal step is the median step). A segment whose steps
+   deviate from the nominal by more than 1 % is resampled onto a uniform grid by linear
+   interpolation. Rows with a non-finite value in any used column are dropped.
+2. *Outlier removal*: with the target ``delta_c = delta_d - delta_lqr``, a row is dropped when its
+   robust z-score ``0.6745 |delta_c - median| / MAD`` exceeds ``z_max`` (default 6; skipped if the
+   MAD is 0), or when ``|delta_d|`` exceeds the actuator range ``steer_limit_rad``.
+3. *Standardisation*: :func:`standardisation` returns the means and standard deviations (computed on
+   the training split by :mod:`neurodob.learning.train` and stored in the checkpoint).
+"""
+from __future__ import annotations
+
+import io
+import json
+import math
+import platform
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from neurodob.config import atomic_write
+from neurodob.errors import InputError
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "COLUMNS", "REQUIRED_COLUMNS", "COLUMN_UNITS", "FEATURE_COLUMNS",
+           "Dataset", "package_versions", "save_dataset", "load_dataset", "preprocess", "Preprocessed",
+           "standardisation", "segments"]
+
+FORMAT = "neurodob-dataset"
+FORMAT_VERSION = 1
+COLUMNS = ("time_s", "s_m", "kappa_1pm", "speed_mps", "e_y", "e_y_dot", "e_psi", "e_psi_dot",
+           "delta_lqr", "delta_d", "kappa_preview_1pm")
+REQUIRED_COLUMNS = ("time_s", "speed_mps", "e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr", "delta_d")
+COLUMN_UNITS = {"time_s": "s", "s_m": "m", "kappa_1pm": "1/m", "speed_mps": "m/s", "e_y": "m",
+                "e_y_dot": "m/s", "e_psi": "rad", "e_psi_dot": "rad/s", "delta_lqr": "rad",
+                "delta_d": "rad", "kappa_preview_1pm": "1/m"}
+# network feature name -> dataset column
+FEATURE_COLUMNS = {"e_y": "e_y", "e_y_dot": "e_y_dot", "e_psi": "e_psi", "e_psi_dot": "e_psi_dot",
+                   "delta_lqr": "delta_lqr", "kappa": "kappa_1pm", "kappa_preview": "kappa_preview_1pm",
+                   "speed": "speed_mps"}
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of python and the packages that shape the data (missing ones are left out)."""
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for name in ("neurodob", "numpy", "scipy", "torch", "mujoco", "dm-control", "control"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+@dataclass
+class Dataset:
+    """Columns (name -> 1-D float64 array, one length) and the metadata dict of one file."""
+
+    columns: dict[str, np.ndarray]
+    metadata: dict = field(default_factory=dict)
+    path: str | None = None
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise InputError(f"{self.path or 'dataset'}: no column {name!r}; columns: "
+                             f"{', '.join(self.columns)}") from None
+
+
+def _check_columns(columns: Mapping[str, np.ndarray], where: str) -> dict[str, np.ndarray]:
+    out = {}
+    n = None
+    for name, arr in columns.items():
+        if not isinstance(name, str) or not name.isidentifier() or name == "metadata":
+            raise InputError(f"{where}: invalid column name {name!r}")
+        a = np.asarray(arr, dtype=np.float64)
+        if a.ndim != 1:
+            raise InputError(f"{where}: column {name!r} must be 1-D, got shape {a.shape}")
+        if n is None:
+            n = len(a)
+        elif len(a) != n:
+            raise InputError(f"{where}: column {name!r} has {len(a)} rows, expected {n}")
+        out[name] = a
+    missing = [c for c in REQUIRED_COLUMNS if c not in out]
+    if missing:
+        raise InputError(f"{where}: missing column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}")
+    return out
+
+
+def save_dataset(path: str | Path, columns: Mapping[str, np.ndarray], metadata: Mapping | None = None) -> Path:
+    """Write ``columns`` and ``metadata`` atomically to ``path`` (``.npz``); returns the path.
+
+    ``format``, ``format_version`` and ``package_versions`` are added to the metadata (a
+    caller-provided ``package_versions`` is kept). Metadata must be JSON-serialisable.
+    """
+    path = Path(path)
+    cols = _check_columns(columns, str(path))
+    meta = dict(metadata or {})
+    meta["format"] = FORMAT
+    meta["format_version"] = FORMAT_VERSION
+    meta.setdefault("package_versions", package_versions())
+    meta.setdefault("n_rows", len(next(iter(cols.values()))))
+    try:
+        meta_json = json.dumps(meta, sort_keys=True, allow_nan=True)
+    except TypeError as exc:
+        raise InputError(f"{path}: metadata is not JSON-serialisable ({exc})") from None
+    arrays = dict(cols)
+    arrays["metadata"] = np.array(meta_json)
+
+    def write(fh):
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        fh.write(buf.getvalue())
+
+    return atomic_write(path, write)
+
+
+def load_dataset(path: str | Path) -> Dataset:
+    """Read a dataset file; a missing, corrupt or wrong-version file raises one-line :class:`InputError`."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such dataset file")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            names = list(z.files)
+            if "metadata" not in names:
+                raise InputError(f"{p}: not a neurodob dataset (no metadata entry)")
+            meta_raw = z["metadata"]
+            columns = {n: z[n] for n in names if n != "metadata"}
+    except InputError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+        raise InputError(f"{p}: not a readable .npz dataset ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else 'corrupt'})") from None
+    try:
+        meta = json.loads(str(meta_raw))
+    except (ValueError, TypeError):
+        raise InputError(f"{p}: dataset metadata is not valid JSON") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise InputError(f"{p}: not a neurodob dataset (metadata format is not {FORMAT!r})")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise InputError(f"{p}: dataset format version {meta.get('format_version')!r} is not supported; "
+                         f"expected {FORMAT_VERSION}")
+    cols = _check_columns(columns, str(p))
+    if len(next(iter(cols.values()))) == 0:
+        raise InputError(f"{p}: dataset has no rows")
+    return Dataset(cols, meta, str(p))
+
+
+def segments(time_s: np.ndarray, max_gap_steps: float = 1.5) -> list[slice]:
+    """Continuous stretches of ``time_s``: split where time does not increase or jumps > 1.5 steps."""
+    t = np.asarray(time_s, dtype=np.float64)
+    if len(t) < 2:
+        return [slice(0, len(t))]
+    dt = np.diff(t)
+    good = dt[np.isfinite(dt) & (dt > 0)]
+    if len(good) == 0:
+        return [slice(0, len(t))]
+    nominal = float(np.median(good))
+    breaks = np.flatnonzero(~(np.isfinite(dt) & (dt > 0) & (dt <= max_gap_steps * nominal))) + 1
+    edges = [0, *breaks.tolist(), len(t)]
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _resample_segment(cols: dict[str, np.ndarray], sl: slice, tol: float = 0.01):
+    """Columns of one segment on a uniform time base (unchanged when already uniform within ``tol``)."""
+    t = cols["time_s"][sl]
+    seg = {k: v[sl] for k, v in cols.items()}
+    if len(t) < 3:
+        return seg, False
+    dt = np.diff(t)
+    nominal = float(np.median(dt))
+    if np.all(np.abs(dt - nominal) <= tol * nominal):
+        return seg, False
+    n = int(math.floor((t[-1] - t[0]) / nominal + 1e-9)) + 1
+    grid = t[0] + nominal * np.arange(n)
+    out = {"time_s": grid}
+    for k, v in seg.items():
+        if k != "time_s":
+            out[k] = np.interp(grid, t, v)
+    return out, True
+
+
+@dataclass
+class Preprocessed:
+    """Cleaned rows of several datasets: inputs ``X`` (n x features), target ``y`` (delta_c [rad]).
+
+    ``segment_id`` numbers the continuous stretches (a file, or a part of one between time breaks)
+    so that the validation split never straddles a break. ``report`` counts what was dropped.
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    segment_id: np.ndarray
+    features: tuple[str, ...]
+    report: dict
+
+
+def preprocess(datasets: Sequence[Dataset] | Dataset, features: Iterable[str], z_max: float = 6.0,
+               steer_limit_rad: float | None = 0.6) -> Preprocessed:
+    """Synchronise, drop non-finite rows and outliers (module docstring), stack into X and y."""
+    if isinstance(datasets, Dataset):
+        datasets = [datasets]
+    features = tuple(features)
+    unknown = [f for f in features if f not in FEATURE_COLUMNS]
+    if unknown:
+        raise InputError(f"unknown feature {unknown[0]!r}; allowed: {', '.join(FEATURE_COLUMNS)}")
+    used = sorted({FEATURE_COLUMNS[f] for f in features} | {"time_s", "delta_lqr", "delta_d"})
+    Xs, ys, sids = [], [], []
+    rep = {"rows_in": 0, "resampled_segments": 0, "segments": 0, "dropped_nonfinite": 0,
+           "dropped_outlier_z": 0, "dropped_steer_limit": 0, "rows_out": 0, "z_max": z_max,
+           "steer_limit_rad": steer_limit_rad}
+    sid = 0
+    for ds in datasets:
+        missing = [c for c in used if c not in ds.columns]
+        if missing:
+            raise InputError(f"{ds.path or 'dataset'}: feature column {missing[0]!r} is missing; "
+                             f"columns: {', '.join(ds.columns)}")
+        cols = {c: ds.columns[c] for c in used}
+        rep["rows_in"] += len(ds)
+        for sl in segments(cols["time_s"]):
+            seg, resampled = _resample_segment(cols, sl)
+            rep["resampled_segments"] += int(resampled)
+            rep["segments"] += 1
+            finite = np.ones(len(seg["time_s"]), bool)
+            for v in seg.values():
+                finite &= np.isfinite(v)
+            rep["dropped_nonfinite"] += int((~finite).sum())
+            X = np.stack([seg[FEATURE_COLUMNS[f]][finite] for f in features], axis=1)
+            y = seg["delta_d"][finite] - seg["delta_lqr"][finite]
+            keep = np.ones(len(y), bool)
+            if steer_limit_rad is not None:
+                bad = np.abs(seg["delta_d"][finite]) > steer_limit_rad
+                rep["dropped_steer_limit"] += int(bad.sum())
+                keep &= ~bad
+            Xs.append(X[keep])
+            ys.append(y[keep])
+            sids.append(np.full(int(keep.sum()), sid, dtype=np.int64))
+            sid += 1
+    X = np.concatenate(Xs) if Xs else np.zeros((0, len(features)))
+    y = np.concatenate(ys) if ys else np.zeros(0)
+    sidv = np.concatenate(sids) if sids else np.zeros(0, np.int64)
+    if len(y) and z_max is not None:
+        med = float(np.median(y))
+        mad = float(np.median(np.abs(y - med)))
+        if mad > 0:
+            z = 0.6745 * np.abs(y - med) / mad
+            keep = z <= z_max
+            rep["dropped_outlier_z"] = int((~keep).sum())
+            X, y, sidv = X[keep], y[keep], sidv[keep]
+    rep["rows_out"] = int(len(y))
+    return Preprocessed(X, y, sidv, features, rep)
+
+
+def standardisation(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """(input means, input stds, target mean, target std); a zero std becomes 1 (constant feature)."""
+    mx = X.mean(axis=0)
+    sx = X.std(axis=0)
+    sx = np.where(sx > 1e-12, sx, 1.0)
+    my = float(y.mean())
+    sy = float(y.std())
+    if not sy > 1e-12:
+        sy = 1.0
+    return mx, sx, my, sy

@@ -1,0 +1,213 @@
+"""Fast NeuroDOB evaluation for the 100 Hz loop, and the ``neurodob`` controller.
+
+:class:`FoldedMLP` is the eval-mode network with everything linear folded into the weights:
+
+* batch norm (running statistics) into the preceding linear layer:
+  ``s = gamma / sqrt(running_var + eps)``, ``W' = diag(s) W``, ``b' = s (b - running_mean) + beta``;
+* input standardisation ``(x - mu) / sigma`` into the first layer: ``W1'' = W1' diag(1/sigma)``,
+  ``b1'' = b1' - W1' (mu / sigma)``;
+* target de-standardisation ``y = sigma_t z + mu_t`` into the last layer.
+
+Dropout is the identity in eval mode. The forward pass is float64 numpy with preallocated buffers
+(``np.dot(..., out=)``, ``np.tanh(..., out=)``). Biases ride in the matrices: every buffer carries a
+trailing constant unit whose pre-activation is 40 (``tanh(40) == 1.0`` exactly in float64), so each
+hidden layer costs one ``dot`` and one ``tanh``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from neurodob import signals
+from neurodob.errors import InputError
+
+__all__ = ["FoldedMLP", "NeuroDOBController", "FEATURE_OBS_INDEX"]
+
+# network feature -> observation index (delta_lqr is computed by the controller)
+FEATURE_OBS_INDEX = {"e_y": signals.E_Y, "e_y_dot": signals.E_Y_DOT, "e_psi": signals.E_PSI,
+                     "e_psi_dot": signals.E_PSI_DOT, "kappa": signals.KAPPA,
+                     "kappa_preview": signals.KAPPA_PREVIEW, "speed": signals.SPEED, "delta_lqr": None}
+_BIAS_PRE = 40.0  # tanh(40.0) == 1.0 in float64
+
+
+class FoldedMLP:
+    """Eval-mode NeuroDOB network as float64 matrices; ``f(x)`` maps raw features to delta_c [rad]."""
+
+    def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], features: Sequence[str]):
+        self.features = tuple(features)
+        self.n_in = weights[0].shape[1]
+        # augmented transposed matrices: layer l maps [h, 1] (n+1) -> [z, 1] (m+1)
+        self._mats = []
+        last = len(weights) - 1
+        for i, (W, b) in enumerate(zip(weights, biases)):
+            m, n = W.shape
+            if i == last:
+                M = np.zeros((n + 1, m))
+                M[:n] = W.T
+                M[n] = b
+            else:
+                M = np.zeros((n + 1, m + 1))
+                M[:n, :m] = W.T
+                M[n, :m] = b
+                M[n, m] = _BIAS_PRE
+            self._mats.append(np.ascontiguousarray(M))
+        self._hidden = self._mats[:-1]
+        self._out_mat = self._mats[-1]
+        self._x = np.zeros(self.n_in + 1)
+        self._x[-1] = 1.0
+        self._bufs = [np.zeros(M.shape[1]) for M in self._hidden]
+        self._ybuf = np.zeros(1)
+        self.weights = [np.array(W) for W in weights]
+        self.biases = [np.array(b) for b in biases]
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: dict) -> "FoldedMLP":
+        """Fold a checkpoint dict (see :mod:`neurodob.learning.train`) into float64 matrices."""
+        sd = {k: np.asarray(v.detach().cpu().double().numpy() if hasattr(v, "detach") else v, dtype=np.float64)
+              for k, v in ckpt["state_dict"].items()}
+        n_hidden = len(ckpt["hidden_sizes"])
+        Ws, bs = [], []
+        try:
+            for l in range(n_hidden):
+                lin, bn = 4 * l, 4 * l + 1
+                W, b = sd[f"layers.{lin}.weight"], sd[f"layers.{lin}.bias"]
+                g, beta = sd[f"layers.{bn}.weight"], sd[f"layers.{bn}.bias"]
+                rm, rv = sd[f"layers.{bn}.running_mean"], sd[f"layers.{bn}.running_var"]
+                s = g / np.sqrt(rv + 1e-5)  # BatchNorm1d default eps
+                Ws.append(W * s[:, None])
+                bs.append(s * (b - rm) + beta)
+            Ws.append(sd[f"layers.{4 * n_hidden}.weight"])
+            bs.append(sd[f"layers.{4 * n_hidden}.bias"])
+        except KeyError as exc:
+            raise InputError(f"checkpoint state_dict lacks {exc.args[0]!r}") from None
+        mu = np.asarray(ckpt["input_mean"], float)
+        sig = np.asarray(ckpt["input_std"], float)
+        if Ws[0].shape[1] != len(mu):
+            raise InputError(f"checkpoint first layer takes {Ws[0].shape[1]} inputs but lists {len(mu)} features")
+        W0 = Ws[0]
+        bs[0] = bs[0] - W0 @ (mu / sig)
+        Ws[0] = W0 / sig[None, :]
+        st, mt = float(ckpt["target_std"]), float(ckpt["target_mean"])
+        Ws[-1] = Ws[-1] * st
+        bs[-1] = bs[-1] * st + mt
+        return cls(Ws, bs, ckpt["features"])
+
+    @property
+    def input_buffer(self) -> np.ndarray:
+        """View of the first ``n_in`` entries of the input buffer: fill it, then call :meth:`run`."""
+        return self._x[:self.n_in]
+
+    def run(self) -> float:
+        """Evaluate on the current contents of :attr:`input_buffer`; returns delta_c [rad]."""
+        h = self._x
+        dot, tanh = np.dot, np.tanh
+        for M, buf in zip(self._hidden, self._bufs):
+            dot(h, M, out=buf)
+            tanh(buf, out=buf)
+            h = buf
+        dot(h, self._out_mat, out=self._ybuf)
+        return float(self._ybuf[0])
+
+    def __call__(self, x: Sequence[float]) -> float:
+        """delta_c [rad] of one raw feature vector (in :attr:`features` order)."""
+        self._x[:self.n_in] = x
+        return self.run()
+
+    def batch(self, X: np.ndarray) -> np.ndarray:
+        """delta_c [rad] for every row of ``X`` (n x n_in), vectorised."""
+        h = np.asarray(X, dtype=np.float64)
+        for W, b in zip(self.weights[:-1], self.biases[:-1]):
+            h = np.tanh(h @ W.T + b)
+        return (h @ self.weights[-1].T + self.biases[-1])[:, 0]
+
+
+class NeuroDOBController:
+    """LQR + bounded NeuroDOB compensation: ``delta = -K x + clip(f(s), -epsilon1, epsilon1)``.
+
+    ``step`` does no allocation beyond python floats and no torch; ``last_delta_c`` and
+    ``last_delta_lqr`` hold the latest compensation and LQR command [rad].
+    """
+
+    name = "neurodob"
+
+    def __init__(self, net: FoldedMLP, K: np.ndarray, epsilon1_rad: float):
+        if not (isinstance(epsilon1_rad, (int, float)) and math.isfinite(epsilon1_rad) and epsilon1_rad >= 0):
+            raise InputError(f"epsilon1_rad = {epsilon1_rad!r}; allowed a finite number >= 0")
+        k = np.asarray(K, float).reshape(-1)
+        if k.shape != (4,):
+            raise InputError(f"LQR gain must have 4 entries, got {k.size}")
+        self.net = net
+        self.K = k.reshape(1, 4)
+        self._k0, self._k1, self._k2, self._k3 = (float(v) for v in k)
+        self.epsilon1_rad = float(epsilon1_rad)
+        self._src = []
+        self._lqr_pos = -1
+        for j, f in enumerate(net.features):
+            if f not in FEATURE_OBS_INDEX:
+                raise InputError(f"feature {f!r} is not available to the controller")
+            idx = FEATURE_OBS_INDEX[f]
+            if idx is None:
+                self._lqr_pos = j
+            else:
+                self._src.append((j, idx))
+        self._buf = net.input_buffer
+        self._obs_idx = np.array([i for _, i in self._src], dtype=np.intp)
+        self._dst_idx = np.array([j for j, _ in self._src], dtype=np.intp)
+        self._contiguous = len(self._src) == 4 and all(j == i == k for k, (j, i) in enumerate(self._src))
+        self.last_delta_c = 0.0
+        self.last_delta_lqr = 0.0
+
+    @classmethod
+    def from_checkpoint(cls, path, plant_cfg=None, lqr_weights=None, epsilon1_rad: float | None = None,
+                        model=None, K=None) -> "NeuroDOBController":
+        """Load ``path``; K from ``design_lqr(BicycleModel.from_plant(plant_cfg), lqr_weights)``
+        unless ``K`` (or a ``BicycleModel`` ``model``) is given; epsilon1 from the checkpoint unless given."""
+        from neurodob.learning.train import load_checkpoint
+
+        ckpt = load_checkpoint(path)
+        if K is None:
+            from neurodob.bicycle import BicycleModel
+            from neurodob.lqr import LQRWeights, design_lqr
+
+            if model is None:
+                from neurodob.plant_config import load_plant
+
+                model = BicycleModel.from_plant(load_plant(plant_cfg))
+            K = design_lqr(model, lqr_weights or LQRWeights())
+        eps = ckpt["epsilon1_rad"] if epsilon1_rad is None else epsilon1_rad
+        ctl = cls(FoldedMLP.from_checkpoint(ckpt), K, eps)
+        ctl.checkpoint_path = str(path)
+        return ctl
+
+    def reset(self, road=None, seed=None) -> None:
+        """Stateless apart from the last values; ``road`` and ``seed`` are accepted for the protocol."""
+        self.last_delta_c = 0.0
+        self.last_delta_lqr = 0.0
+
+    def step(self, obs: np.ndarray) -> float:
+        """Commanded road-wheel angle [rad] for one observation (``neurodob.signals`` layout)."""
+        u = -(self._k0 * obs[0] + self._k1 * obs[1] + self._k2 * obs[2] + self._k3 * obs[3])
+        buf = self._buf
+        if self._contiguous:
+            buf[:4] = obs[:4]
+        else:
+            buf[self._dst_idx] = obs[self._obs_idx]
+        if self._lqr_pos >= 0:
+            buf[self._lqr_pos] = u
+        dc = self.net.run()
+        e = self.epsilon1_rad
+        if dc > e:
+            dc = e
+        elif dc < -e:
+            dc = -e
+        elif dc != dc:  # NaN from a NaN observation: no compensation
+            dc = 0.0
+        self.last_delta_lqr = u
+        self.last_delta_c = dc
+        return u + dc
+
+    def compensation(self, S: np.ndarray) -> np.ndarray:
+        """Clamped delta_c [rad] for rows of raw features ``S`` (n x features), vectorised."""
+        return np.clip(self.net.batch(S), -self.epsilon1_rad, self.epsilon1_rad)

@@ -1,0 +1,364 @@
+"""Training as in the paper, seeded and bit-deterministic on CPU, and the checkpoint format.
+
+Objective: MSE between the network output and the standardised target delta_c = delta_d - delta_LQR.
+Adam, learning rate 1e-3, coupled L2 weight decay (``torch.optim.Adam(weight_decay=...)``, the
+paper's "l2 regularisation (weight decay) coefficient lambda"; its value is not given, we use 1e-4);
+ReduceLROnPlateau on the validation loss (factor 0.5, patience 10); early stopping when the
+validation loss has not improved by more than 1e-5 for 50 epochs (the best weights are restored).
+
+Validation split: samples 10 ms apart are nearly identical, so a random-row split would put the
+neighbours of every validation sample into the training set and make the validation loss
+meaningless. Instead each continuous segment is cut into ``val_blocks`` equal contiguous chunks and
+the *last* ``val_fraction`` of every chunk is validation; ``val_gap_samples`` rows on each side of
+a validation stretch are used for neither. Segments shorter than 20 rows go to training.
+
+Determinism: one integer seed -> ``numpy.random.SeedSequence(seed).spawn(2)``: one child seeds
+torch (initialisation, dropout), the other the numpy generator that permutes the training rows each
+epoch. Training runs with one thread and ``torch.use_deterministic_algorithms(True)`` inside
+``torch.random.fork_rng`` (the caller's RNG state, thread count and flag are restored), so the
+same seed and data give bit-identical weights on the same machine and torch build.
+
+epsilon1 (Theorem 1's bound |delta_c| <= epsilon1): unless ``epsilon1_rad`` is given, it is
+``epsilon1_margin`` (1.2) times the largest |delta_c| among the cleaned training targets (all files,
+after outlier removal): the runtime clamp then never cuts what the driver actually did.
+
+Checkpoint: a plain dict of tensors and primitives (loads with ``torch.load(weights_only=True)``)::
+
+    format "neurodob-checkpoint", format_version 1, state_dict, features [names],
+    hidden_sizes, dropout, input_mean, input_std [lists, feature order], target_mean,
+    target_std [rad], epsilon1_rad, epsilon1_rule, train_config {TrainConfig as dict}, seed,
+    metrics {epochs, best_epoch, best_val_loss, stopped_early, train_loss [..], val_loss [..],
+    lr [..], n_train, n_val, seconds, seconds_per_epoch, preprocess {counts}}, datasets [{path,
+    road, driver, plant, seed, n_rows}], plant (name or None), package_versions
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from neurodob.config import atomic_write, check_range, from_dict, load_yaml, to_dict
+from neurodob.errors import ConfigError, InputError
+from neurodob.learning.dataset import FEATURE_COLUMNS, Dataset, package_versions, preprocess, standardisation
+
+CHECKPOINT_FORMAT = "neurodob-checkpoint"
+CHECKPOINT_VERSION = 1
+_DEFAULT_FEATURES = ("e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr")
+
+__all__ = ["TrainConfig", "load_train_config", "train", "split_blocks", "save_checkpoint",
+           "load_checkpoint", "CHECKPOINT_FORMAT", "CHECKPOINT_VERSION"]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training parameters (YAML keys are the field names; unknown keys are rejected)."""
+
+    features: tuple[str, ...] = _DEFAULT_FEATURES
+    hidden_sizes: tuple[int, ...] = (64, 64, 64, 64)
+    dropout: float = 0.2
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    batch_size: int = 256
+    max_epochs: int = 1000
+    lr_factor: float = 0.5
+    lr_patience: int = 10
+    early_stop_patience: int = 50
+    early_stop_min_delta: float = 1e-5
+    val_fraction: float = 0.2
+    val_blocks: int = 5
+    val_gap_samples: int = 25
+    seed: int = 0
+    epsilon1_rad: float | None = None       # None: epsilon1_margin * max |delta_c| of the cleaned data
+    epsilon1_margin: float = 1.2
+    outlier_z_max: float = 6.0               # robust z-score limit on delta_c (median/MAD)
+    steer_limit_rad: float = 0.6             # rows with |delta_d| above this are dropped
+
+    def __post_init__(self):
+        if not self.features:
+            raise ConfigError("train.features: at least one feature is needed")
+        for f in self.features:
+            if f not in FEATURE_COLUMNS:
+                raise ConfigError(f"train.features: unknown feature {f!r}; allowed: {', '.join(FEATURE_COLUMNS)}")
+        if len(set(self.features)) != len(self.features):
+            raise ConfigError("train.features: duplicate feature names")
+        if not self.hidden_sizes:
+            raise ConfigError("train.hidden_sizes: at least one hidden layer is needed")
+        for i, h in enumerate(self.hidden_sizes):
+            check_range(f"train.hidden_sizes[{i}]", h, 1, 4096)
+        check_range("train.dropout", self.dropout, 0.0, 1.0, hi_open=True)
+        check_range("train.lr", self.lr, 0.0, 1.0, lo_open=True)
+        check_range("train.weight_decay", self.weight_decay, 0.0, 1.0)
+        check_range("train.batch_size", self.batch_size, 2, 1 << 20)
+        check_range("train.max_epochs", self.max_epochs, 1, 1_000_000)
+        check_range("train.lr_factor", self.lr_factor, 0.0, 1.0, lo_open=True, hi_open=True)
+        check_range("train.lr_patience", self.lr_patience, 0, 100_000)
+        check_range("train.early_stop_patience", self.early_stop_patience, 1, 1_000_000)
+        check_range("train.early_stop_min_delta", self.early_stop_min_delta, 0.0, 1.0)
+        check_range("train.val_fraction", self.val_fraction, 0.0, 0.9, lo_open=True)
+        check_range("train.val_blocks", self.val_blocks, 1, 10_000)
+        check_range("train.val_gap_samples", self.val_gap_samples, 0, 100_000)
+        check_range("train.seed", self.seed, 0, 2**63 - 1)
+        if self.epsilon1_rad is not None:
+            check_range("train.epsilon1_rad", self.epsilon1_rad, 0.0, 1.0, lo_open=True)
+        check_range("train.epsilon1_margin", self.epsilon1_margin, 1.0, 10.0)
+        check_range("train.outlier_z_max", self.outlier_z_max, 1.0, 1e6)
+        check_range("train.steer_limit_rad", self.steer_limit_rad, 0.0, 10.0, lo_open=True)
+
+
+def load_train_config(path: str | Path) -> TrainConfig:
+    """A :class:`TrainConfig` from YAML (strict: unknown keys and out-of-range values fail)."""
+    data = load_yaml(path) or {}
+    try:
+        return from_dict(TrainConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def split_blocks(segment_id: np.ndarray, val_fraction: float, n_blocks: int, gap: int) -> tuple[np.ndarray, np.ndarray]:
+    """(train indices, validation indices) by contiguous blocks (see the module docstring)."""
+    train_idx, val_idx = [], []
+    seg = np.asarray(segment_id)
+    bounds = np.flatnonzero(np.diff(seg)) + 1
+    for a, b in zip([0, *bounds.tolist()], [*bounds.tolist(), len(seg)]):
+        n = b - a
+        if n < 20:
+            train_idx.append(np.arange(a, b))
+            continue
+        edges = np.linspace(a, b, min(n_blocks, n // 10) + 1).round().astype(int)
+        for c0, c1 in zip(edges[:-1], edges[1:]):
+            nv = max(1, int(round(val_fraction * (c1 - c0))))
+            v0 = c1 - nv
+            val_idx.append(np.arange(v0, c1))
+            train_idx.append(np.arange(c0, max(c0, v0 - gap)))
+    tr = np.concatenate(train_idx) if train_idx else np.zeros(0, int)
+    va = np.concatenate(val_idx) if val_idx else np.zeros(0, int)
+    if gap and len(va):
+        # drop training rows within `gap` after the end of any validation stretch of the same segment
+        ends = va[np.flatnonzero(np.diff(va) != 1)].tolist() + [int(va[-1])]
+        bad = np.zeros(len(seg), bool)
+        for e in ends:
+            lo, hi = e + 1, min(len(seg), e + 1 + gap)
+            bad[lo:hi] |= seg[lo:hi] == seg[e]
+        tr = tr[~bad[tr]]
+    return tr.astype(np.int64), va.astype(np.int64)
+
+
+def _seeds(seed: int) -> tuple[int, np.random.Generator]:
+    torch_ss, shuffle_ss = np.random.SeedSequence(seed).spawn(2)
+    return int(torch_ss.generate_state(1, np.uint64)[0] >> np.uint64(1)), np.random.default_rng(shuffle_ss)
+
+
+def _run_epoch(model, opt, Xtr, ytr, perm, batch_size):
+    """One pass over the permuted training rows; returns the mean training loss (dropout on)."""
+    import torch
+
+    Xp = Xtr[perm]
+    yp = ytr[perm]
+    n = len(perm)
+    nb = n // batch_size
+    if n - nb * batch_size >= 2:  # a last batch of one row would break batch norm
+        nb += 1
+    total = 0.0
+    seen = 0
+    mse = torch.nn.functional.mse_loss
+    for i in range(nb):
+        xb = Xp[i * batch_size:(i + 1) * batch_size]
+        yb = yp[i * batch_size:(i + 1) * batch_size]
+        opt.zero_grad(set_to_none=True)
+        loss = mse(model(xb), yb)
+        loss.backward()
+        opt.step()
+        total += loss.item() * len(yb)
+        seen += len(yb)
+    return total / max(seen, 1)
+
+
+def _adam(torch, model, config):
+    """Adam with coupled L2 weight decay; the fused CPU kernel where available (faster, deterministic)."""
+    try:
+        return torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+
+
+def _summary(ds: Dataset) -> dict:
+    m = ds.metadata
+    keep = {k: m.get(k) for k in ("road", "driver", "plant", "seed")}
+    keep = json.loads(json.dumps(keep, default=str))
+    return {"path": ds.path, "n_rows": len(ds), **keep}
+
+
+def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConfig(), seed: int | None = None,
+          progress: bool = True, callback: Callable[[int, dict], None] | None = None) -> dict:
+    """Train a NeuroDOB network on ``datasets``; returns the checkpoint dict (module docstring).
+
+    ``seed`` overrides ``config.seed``. ``callback(epoch, metrics)`` runs after every epoch (an
+    exception it raises, e.g. KeyboardInterrupt, aborts training and propagates).
+    """
+    import torch
+    from tqdm.auto import tqdm
+
+    from neurodob.learning.model import NeuroDOBNet
+
+    if isinstance(datasets, Dataset):
+        datasets = [datasets]
+    seed = config.seed if seed is None else int(seed)
+    check_range("seed", seed, 0, 2**63 - 1)
+    pre = preprocess(datasets, config.features, z_max=config.outlier_z_max, steer_limit_rad=config.steer_limit_rad)
+    if len(pre.y) < 40:
+        raise InputError(f"only {len(pre.y)} usable rows after preprocessing; need at least 40")
+    tr, va = split_blocks(pre.segment_id, config.val_fraction, config.val_blocks, config.val_gap_samples)
+    if len(va) == 0 or len(tr) < 2:
+        raise InputError(f"validation split is empty ({len(tr)} train, {len(va)} validation rows)")
+    mx, sx, my, sy = standardisation(pre.X[tr], pre.y[tr])
+    if config.epsilon1_rad is not None:
+        eps1, rule = float(config.epsilon1_rad), "configured"
+    else:
+        eps1 = max(config.epsilon1_margin * float(np.max(np.abs(pre.y))), 1e-6)
+        rule = f"{config.epsilon1_margin:g} * max |delta_c| of the cleaned training targets"
+    Xn = ((pre.X - mx) / sx).astype(np.float32)
+    yn = ((pre.y - my) / sy).astype(np.float32)
+    torch_seed, rng = _seeds(seed)
+
+    prev_threads = torch.get_num_threads()
+    prev_det = torch.are_deterministic_algorithms_enabled()
+    try:
+        torch.set_num_threads(1)
+        torch.use_deterministic_algorithms(True)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(torch_seed)
+            model = NeuroDOBNet(len(config.features), config.hidden_sizes, config.dropout)
+            Xtr, ytr = torch.from_numpy(Xn[tr]), torch.from_numpy(yn[tr])
+            Xva, yva = torch.from_numpy(Xn[va]), torch.from_numpy(yn[va])
+            opt = _adam(torch, model, config)
+            sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, mode="min", factor=config.lr_factor,
+                                                               patience=config.lr_patience)
+            best = math.inf
+            best_epoch = -1
+            best_state = copy.deepcopy(model.state_dict())
+            since = 0
+            hist_tr, hist_va, hist_lr = [], [], []
+            stopped_early = False
+            t0 = time.perf_counter()
+            bar = tqdm(range(config.max_epochs), desc="train", unit="epoch", disable=None if progress else True,
+                       leave=False)
+            for epoch in bar:
+                model.train()
+                perm = torch.from_numpy(rng.permutation(len(tr)))
+                tl = _run_epoch(model, opt, Xtr, ytr, perm, config.batch_size)
+                model.eval()
+                with torch.no_grad():
+                    vl = float(torch.nn.functional.mse_loss(model(Xva), yva))
+                lr_now = opt.param_groups[0]["lr"]
+                sched.step(vl)
+                hist_tr.append(tl)
+                hist_va.append(vl)
+                hist_lr.append(lr_now)
+                if vl < best - config.early_stop_min_delta:
+                    best, best_epoch, since = vl, epoch, 0
+                    best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+                else:
+                    since += 1
+                bar.set_postfix(train=f"{tl:.4g}", val=f"{vl:.4g}", best=f"{best:.4g}", lr=f"{lr_now:.2g}")
+                if callback is not None:
+                    callback(epoch, {"train_loss": tl, "val_loss": vl, "lr": lr_now, "best_val_loss": best})
+                if since >= config.early_stop_patience:
+                    stopped_early = True
+                    break
+            bar.close()
+            seconds = time.perf_counter() - t0
+    finally:
+        torch.set_num_threads(prev_threads)
+        torch.use_deterministic_algorithms(prev_det)
+    plants = {d.metadata.get("plant") for d in datasets}
+    plant = plants.pop() if len(plants) == 1 else None
+    return {
+        "format": CHECKPOINT_FORMAT,
+        "format_version": CHECKPOINT_VERSION,
+        "state_dict": best_state,
+        "features": list(config.features),
+        "hidden_sizes": list(config.hidden_sizes),
+        "dropout": float(config.dropout),
+        "input_mean": [float(v) for v in mx],
+        "input_std": [float(v) for v in sx],
+        "target_mean": float(my),
+        "target_std": float(sy),
+        "epsilon1_rad": float(eps1),
+        "epsilon1_rule": rule,
+        "train_config": to_dict(config),
+        "seed": seed,
+        "metrics": {
+            "epochs": len(hist_va), "best_epoch": best_epoch, "best_val_loss": float(best),
+            "stopped_early": stopped_early, "train_loss": hist_tr, "val_loss": hist_va, "lr": hist_lr,
+            "n_train": int(len(tr)), "n_val": int(len(va)), "seconds": seconds,
+            "seconds_per_epoch": seconds / max(len(hist_va), 1),
+            "preprocess": {k: v for k, v in pre.report.items()},
+        },
+        "datasets": [_summary(d) for d in datasets],
+        "plant": plant if isinstance(plant, str) else None,
+        "package_versions": package_versions(),
+    }
+
+
+_REQUIRED_KEYS = ("state_dict", "features", "hidden_sizes", "input_mean", "input_std", "target_mean",
+                  "target_std", "epsilon1_rad")
+
+
+def save_checkpoint(checkpoint: dict, path: str | Path) -> Path:
+    """``torch.save`` the checkpoint atomically (an interrupted save leaves no file at ``path``)."""
+    import torch
+
+    return atomic_write(path, lambda fh: torch.save(checkpoint, fh))
+
+
+def load_checkpoint(path: str | Path, features: Sequence[str] | None = None) -> dict:
+    """Load and validate a checkpoint with ``torch.load(weights_only=True)``.
+
+    A missing or corrupt file, another format or version, missing keys, or (when ``features`` is
+    given) other input features raise :class:`InputError` with one line.
+    """
+    import torch
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such model file")
+    try:
+        ckpt = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for corrupt files
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "corrupt"
+        raise InputError(f"{p}: not a readable NeuroDOB checkpoint ({type(exc).__name__}: {first[:120]})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise InputError(f"{p}: not a NeuroDOB checkpoint (format is not {CHECKPOINT_FORMAT!r})")
+    if ckpt.get("format_version") != CHECKPOINT_VERSION:
+        raise InputError(f"{p}: checkpoint format version {ckpt.get('format_version')!r} is not supported; "
+                         f"expected {CHECKPOINT_VERSION}")
+    missing = [k for k in _REQUIRED_KEYS if k not in ckpt]
+    if missing:
+        raise InputError(f"{p}: checkpoint lacks {', '.join(missing)}")
+    feats = list(ckpt["features"])
+    bad = [f for f in feats if f not in FEATURE_COLUMNS]
+    if bad:
+        raise InputError(f"{p}: checkpoint has unknown feature {bad[0]!r}; allowed: {', '.join(FEATURE_COLUMNS)}")
+    if len(ckpt["input_mean"]) != len(feats) or len(ckpt["input_std"]) != len(feats):
+        raise InputError(f"{p}: checkpoint normalisation has {len(ckpt['input_mean'])} entries for {len(feats)} features")
+    if features is not None and list(features) != feats:
+        raise InputError(f"{p}: model features {feats} do not match the expected {list(features)}")
+    return ckpt
+
+
+def build_model(ckpt: dict):
+    """The :class:`NeuroDOBNet` of a checkpoint, weights loaded, in eval mode."""
+    from neurodob.learning.model import NeuroDOBNet
+
+    model = NeuroDOBNet(len(ckpt["features"]), ckpt["hidden_sizes"], ckpt.get("dropout", 0.2))
+    try:
+        model.load_state_dict(ckpt["state_dict"])
+    except (RuntimeError, KeyError) as exc:
+        raise InputError(f"checkpoint weights do not fit the network ({str(exc).splitlines()[0][:120]})") from None
+    return model.eval()
