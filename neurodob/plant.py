@@ -151,6 +151,7 @@ class Plant:
         else:
             self.tracker = None
         self.road = road
+        self._varying_mu = road is not None and len(set(road.friction_at(road.segment_start_m).tolist())) > 1
         self.model = build_model(self.cfg, road)
         self.data = mujoco.MjData(self.model)
         tyre.warm_up()
@@ -252,11 +253,12 @@ class Plant:
         return f
 
     def _update_friction(self) -> None:
-        if self.road is not None and self.road.has_segment_friction:
-            s = self.tracker.s_m
-            self._mu[:] = self.road.friction_at(s)
-        elif self.road is not None:
-            self._mu[:] = self.road.friction if self.road.friction_override else self.cfg.tyre.friction
+        """Surface friction under the car: the road's mu at the car's arc length (its segment's value),
+        or the plant's ``tyre.friction`` on open ground."""
+        if self.road is None:
+            self._mu[:] = self.cfg.tyre.friction
+        else:
+            self._mu[:] = float(self.road.friction_at(self.tracker.s_m))
 
     # ------------------------------------------------------------------ stepping
     def step(self, steer_cmd_rad: float) -> None:
@@ -313,12 +315,8 @@ class Plant:
         self.time_s += self.control_timestep_s
         if not math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[5]) or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")
-        if self._update_mu:
+        if self._varying_mu:
             self._update_friction()
-
-    @property
-    def _update_mu(self) -> bool:
-        return self.road is not None and self.road.has_segment_friction
 
     @staticmethod
     def _cos_sin_yaw(qp) -> tuple[float, float]:

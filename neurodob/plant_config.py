@@ -67,7 +67,7 @@ class TyreConfig:
     cornering_stiffness_front_npr: float = 118800.0  # per tyre at static load [N/rad]
     cornering_stiffness_rear_npr: float = 165300.0   # per tyre at static load [N/rad]
     stiffness_scale: float = 1.0        # plant stiffness / nominal (model mismatch knob)
-    friction: float = 0.9               # road-tyre friction coefficient mu (road segments override)
+    friction: float = 0.9               # surface mu on open ground; on a road the road's friction applies
     shape_c: float = 1.3                # Magic Formula C (lateral)
     curvature_e: float = -0.5           # Magic Formula E
     load_sensitivity: float = 0.3       # q in C_alpha(Fz) = C0*(Fz/Fz0)*(1 + q*(1 - Fz/Fz0))

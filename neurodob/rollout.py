@@ -1,0 +1,169 @@
+"""The lean closed-loop runner: any controller, one plant, one road, numpy arrays out.
+
+No dm_control in the loop: per control step it costs the plant's physics plus one projection onto
+the road, the controller's own step and one row copy into preallocated arrays. The dm_control
+tasks in ``tasks/`` wrap the same :class:`~neurodob.plant.Plant` for users of that API.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from neurodob import signals as S
+from neurodob.plant import Plant, PlantDivergence
+
+OFF_ROAD_FACTOR = 2.0  # |e_y| beyond this many lane widths ends the run ("off_road")
+
+
+@dataclass
+class Trajectory:
+    """One closed-loop run. ``obs`` rows are the signals the controller saw at each step
+    (:mod:`neurodob.signals` layout); the command in the same row was computed from them."""
+
+    obs: np.ndarray                    # (T, N_OBS)
+    steer_cmd_rad: np.ndarray          # (T,)
+    tyre: np.ndarray                   # (T, 5, 4): rows alpha_eff, Fy, Fx, Fz, alpha (FL, FR, RL, RR)
+    qpos: np.ndarray                   # (T, nq) for rendering afterwards
+    shadow_steer_rad: dict = field(default_factory=dict)  # name -> (T,) commands of shadow controllers
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.steer_cmd_rad)
+
+    def signal(self, name: str) -> np.ndarray:
+        """Column ``name`` of :data:`neurodob.signals.OBS_NAMES` (e.g. ``"e_y"``)."""
+        return self.obs[:, S.OBS_INDEX[name]]
+
+    time_s = property(lambda self: self.obs[:, S.TIME])
+    e_y_m = property(lambda self: self.obs[:, S.E_Y])
+    e_psi_rad = property(lambda self: self.obs[:, S.E_PSI])
+    steer_applied_rad = property(lambda self: self.obs[:, S.STEER_APPLIED])
+    tyre_fy_n = property(lambda self: self.tyre[:, 1])
+
+    def save_npz(self, path) -> None:
+        """Write all arrays (and info as JSON) atomically."""
+        import json
+
+        from neurodob.config import atomic_write
+
+        arrays = {"obs": self.obs, "steer_cmd_rad": self.steer_cmd_rad, "tyre": self.tyre, "qpos": self.qpos}
+        arrays.update({f"shadow__{k}": v for k, v in self.shadow_steer_rad.items()})
+        arrays["info"] = np.array(json.dumps(self.info, default=str))
+        atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else math.nan
+
+
+def trajectory_metrics(traj: Trajectory) -> dict:
+    """RMSE and max of e_y and e_psi, steering RMS and rate, and steering RMSE against each shadow."""
+    dt = traj.info.get("control_timestep_s", 0.01)
+    e_y, e_psi, u = traj.e_y_m, traj.e_psi_rad, traj.steer_applied_rad
+    rate = np.diff(u) / dt if len(u) > 1 else np.zeros(0)
+    out = {
+        "rmse_e_y_m": rms(e_y),
+        "max_abs_e_y_m": float(np.max(np.abs(e_y))) if len(e_y) else math.nan,
+        "rmse_e_psi_rad": rms(e_psi),
+        "max_abs_e_psi_rad": float(np.max(np.abs(e_psi))) if len(e_psi) else math.nan,
+        "rmse_steer_rad": rms(traj.steer_cmd_rad),
+        "rms_steer_rate_radps": rms(rate),
+        "max_abs_steer_rate_radps": float(np.max(np.abs(rate))) if len(rate) else 0.0,
+        "duration_s": len(traj) * dt,
+        "termination": traj.info.get("termination"),
+    }
+    for name, sh in traj.shadow_steer_rad.items():
+        out[f"rmse_steer_vs_{name}_rad"] = rms(traj.steer_cmd_rad - sh)
+    if "realtime_factor" in traj.info:
+        out["realtime_factor"] = traj.info["realtime_factor"]
+    return out
+
+
+def rollout(controller, road=None, plant="default", duration_s: float | None = None, seed=0,
+            shadow: dict | tuple = (), record_qpos: bool = True, preview_m: float | None = None) -> Trajectory:
+    """Drive ``controller`` on ``road`` and return the :class:`Trajectory`.
+
+    Parameters
+    ----------
+    controller : object with ``reset(road, seed)`` and ``step(obs) -> steer [rad]``.
+    road : anything :func:`neurodob.road.load_road` takes; ignored when ``plant`` is a :class:`Plant`
+        (its road is used).
+    plant : a :class:`Plant` (reset and reused: building one costs ~0.5 s), or a plant profile.
+    duration_s : simulated time [s]; default: until the end of the road.
+    seed : int or SeedSequence; spawns the plant's, the controller's and each shadow's seeds.
+    shadow : ``{name: controller}`` run on the same observations without acting (e.g. the driver,
+        to compare steering as the paper does); their commands land in ``shadow_steer_rad``.
+    preview_m : distance of ``kappa_preview`` ahead of the car [m]; default 1 s of travel.
+    """
+    if not isinstance(plant, Plant):
+        plant = Plant(plant, road=road)
+    road = plant.road
+    shadow = dict(shadow)
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    s_plant, s_ctrl, *s_shadow = ss.spawn(2 + len(shadow))
+    plant.reset(seed=s_plant)
+    controller.reset(road, s_ctrl)
+    for sh, s in zip(shadow.values(), s_shadow):
+        sh.reset(road, s)
+    dt = plant.control_timestep_s
+    if duration_s is None:
+        if road is None:
+            raise ValueError("duration_s is required without a road")
+        duration_s = road.length_m / plant.cfg.speed.speed_mps
+    n = int(round(duration_s / dt))
+    if preview_m is None:
+        preview_m = plant.cfg.speed.speed_mps * 1.0
+    obs_log = np.zeros((n, S.N_OBS))
+    cmd_log = np.zeros(n)
+    tyre_log = np.zeros((n, 5, 4))
+    qpos_log = np.zeros((n, plant.model.nq)) if record_qpos else np.zeros((0, plant.model.nq))
+    sh_names = list(shadow)
+    sh_ctrls = list(shadow.values())
+    sh_logs = [np.zeros(n) for _ in sh_ctrls]
+    off_limit = OFF_ROAD_FACTOR * road.lane_width_m if road is not None else math.inf
+    obs = plant.observation(preview_m=preview_m)
+    tstate = plant._tyre_state
+    qpos = plant.data.qpos
+    step_ctrl = controller.step
+    step_plant = plant.step
+    observe = plant.observation
+    termination = "time_limit"
+    k = 0
+    t0 = time.perf_counter()
+    try:
+        while k < n:
+            u = step_ctrl(obs)
+            for j in range(len(sh_ctrls)):
+                sh_logs[j][k] = sh_ctrls[j].step(obs)
+            obs_log[k] = obs
+            cmd_log[k] = u
+            tyre_log[k] = tstate
+            if record_qpos:
+                qpos_log[k] = qpos
+            k += 1
+            step_plant(u)
+            observe(obs, preview_m)
+            if plant.road_done:
+                termination = "end_of_road"
+                break
+            if abs(obs[S.E_Y]) > off_limit:
+                termination = "off_road"
+                break
+    except PlantDivergence as exc:
+        termination = f"diverged: {exc}"
+    wall = time.perf_counter() - t0
+    info = {
+        "road": road.name if road is not None else None,
+        "plant": plant.cfg.name,
+        "controller": getattr(controller, "name", type(controller).__name__),
+        "control_timestep_s": dt,
+        "termination": termination,
+        "wall_time_s": wall,
+        "realtime_factor": (k * dt) / wall if wall > 0 else math.inf,
+        "steps": k,
+    }
+    return Trajectory(obs_log[:k], cmd_log[:k], tyre_log[:k], qpos_log[:k] if record_qpos else qpos_log,
+                      {nm: lg[:k] for nm, lg in zip(sh_names, sh_logs)}, info)
