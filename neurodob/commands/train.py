@@ -1,0 +1,39 @@
+"""``neurodob train``: fit the NeuroDOB network on one or more datasets and write a checkpoint."""
+from __future__ import annotations
+
+HELP = "train the NeuroDOB network (the paper's recipe) on datasets from collect/import-log; writes a checkpoint"
+
+
+def configure(parser) -> None:
+    parser.add_argument("--data", nargs="+", required=True, metavar="FILE", help="dataset file(s) (.npz)")
+    parser.add_argument("--out", required=True, metavar="MODEL", help="checkpoint to write (written once, at the end)")
+    parser.add_argument("--seed", type=int, default=None, help="seed (default: the config's, 0)")
+    parser.add_argument("--config", default=None, metavar="FILE", help="training YAML (keys of TrainConfig)")
+    parser.add_argument("--epochs", type=int, default=None, help="override max_epochs")
+    parser.add_argument("--epsilon1", type=float, default=None, metavar="RAD",
+                        help="bound |delta_c| <= epsilon1 [rad] (default: 1.2 x max |delta_c| of the data)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    import dataclasses
+
+    from neurodob.learning.dataset import load_dataset
+    from neurodob.learning.train import TrainConfig, load_train_config, save_checkpoint, train
+
+    cfg = load_train_config(args.config) if args.config else TrainConfig()
+    over = {}
+    if args.epochs is not None:
+        over["max_epochs"] = args.epochs
+    if args.epsilon1 is not None:
+        over["epsilon1_rad"] = args.epsilon1
+    if over:
+        cfg = dataclasses.replace(cfg, **over)
+    datasets = [load_dataset(p) for p in args.data]
+    ckpt = train(datasets, cfg, seed=args.seed, progress=not args.quiet)
+    save_checkpoint(ckpt, args.out)
+    m = ckpt["metrics"]
+    print(f"{args.out}: {m['epochs']} epochs ({m['seconds_per_epoch']:.2f} s/epoch), best validation loss "
+          f"{m['best_val_loss']:.5g} at epoch {m['best_epoch']}, {m['n_train']} train / {m['n_val']} validation rows, "
+          f"epsilon1 = {ckpt['epsilon1_rad']:.4f} rad")
+    return 0

@@ -1,0 +1,254 @@
+"""Vehicle logs: CSV import (as the paper's Kia Niro experiment), sensor-rate resampling, open-loop replay.
+
+CSV format (header row required, comma separated, extra columns ignored)
+------------------------------------------------------------------------
+=============  ======  ===========================================================
+column         unit    meaning
+=============  ======  ===========================================================
+``time_s``     s       sample time, strictly increasing
+``e_y_m``      m       lateral offset of the CG from the lane centre, left positive
+``e_psi_rad``  rad     heading error psi - psi_lane
+``steer_rad``  rad     driver's road-wheel angle delta_d
+``speed_mps``  m/s     longitudinal speed V_x
+=============  ======  ===========================================================
+
+Lane data (camera, ``e_y_m``, ``e_psi_rad``) arrive every 0.05 s and the CAN signals
+(``steer_rad``, ``speed_mps``) every 0.01 s, in one table: lane cells are empty (or ``nan``) on rows
+without a lane sample, and vice versa. Other names and units: ``mapping`` (CLI ``--map
+steer_rad=SWA_deg``) says which CSV column holds a canonical one, ``scales`` (CLI ``--scale
+steer_rad=0.0011636``) multiplies it; e.g. a steering-wheel angle in degrees with steering ratio 15
+becomes a road-wheel angle with scale ``pi/180/15 = 0.0011636``.
+
+Import (:func:`import_log`)
+---------------------------
+1. Lane samples are put on a uniform grid at their median period (linear interpolation if jittered).
+2. A Savitzky-Golay filter (window 0.45 s = 9 samples at 20 Hz, cubic) smooths e_y, e_psi and gives
+   their derivatives at the lane instants. Its -3 dB cut-off is about (N+1)/(3.2 M - 4.6) f_s
+   (Schafer 2011) = 4/24.2 x 20 Hz = 3.3 Hz, well above lateral-motion content (< 1 Hz) and below
+   the camera's 10 Hz Nyquist frequency.
+3. Value and derivative are joined by a cubic Hermite spline and sampled on the 0.01 s grid of the
+   CAN signals (steer and speed are linearly interpolated onto it); the grid covers the time both
+   sources span.
+4. delta_LQR = -K x with K from ``design_lqr`` on ``BicycleModel.from_plant(plant, vx_mps=mean
+   speed of the log)``; ``s_m`` integrates the speed; ``kappa_1pm`` is unknown (NaN).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from neurodob.config import atomic_write
+from neurodob.errors import InputError
+from neurodob.learning.dataset import FEATURE_COLUMNS, Dataset, package_versions
+
+LOG_COLUMNS = ("time_s", "e_y_m", "e_psi_rad", "steer_rad", "speed_mps")
+LANE_COLUMNS = ("e_y_m", "e_psi_rad")
+FAST_COLUMNS = ("steer_rad", "speed_mps")
+
+__all__ = ["LOG_COLUMNS", "read_log_csv", "import_log", "resample_to_sensor_rates", "write_log_csv",
+           "replay", "parse_assignments"]
+
+
+def parse_assignments(items: Sequence[str] | None, what: str, numeric: bool = False) -> dict:
+    """``["a=b", ...]`` -> ``{"a": "b"}`` (values as float when ``numeric``); keys must be log columns."""
+    out = {}
+    for item in items or ():
+        key, sep, val = item.partition("=")
+        key, val = key.strip(), val.strip()
+        if not sep or not key or not val:
+            raise InputError(f"{what} {item!r}: expected NAME=VALUE")
+        if key not in LOG_COLUMNS:
+            raise InputError(f"{what} {item!r}: unknown column {key!r}; allowed: {', '.join(LOG_COLUMNS)}")
+        if numeric:
+            try:
+                v = float(val)
+            except ValueError:
+                raise InputError(f"{what} {item!r}: {val!r} is not a number") from None
+            if not math.isfinite(v) or v == 0:
+                raise InputError(f"{what} {item!r}: scale must be finite and non-zero")
+            out[key] = v
+        else:
+            out[key] = val
+    return out
+
+
+def read_log_csv(path: str | Path, mapping: Mapping[str, str] | None = None,
+                 scales: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """Canonical columns (:data:`LOG_COLUMNS`) of a log CSV as float arrays; empty cells are NaN."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such log file")
+    mapping = dict(mapping or {})
+    scales = dict(scales or {})
+    src = {c: mapping.get(c, c) for c in LOG_COLUMNS}
+    try:
+        with p.open("r", newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = [h.strip() for h in next(reader)]
+            missing = [f"{c} (column {s!r})" if s != c else c for c, s in src.items() if s not in header]
+            if missing:
+                raise InputError(f"{p}: missing column(s) {', '.join(missing)}; header: {', '.join(header)}"
+                                 " (use --map NAME=COLUMN)")
+            idx = {c: header.index(s) for c, s in src.items()}
+            vals = {c: [] for c in LOG_COLUMNS}
+            for lineno, row in enumerate(reader, start=2):
+                if not row or all(not x.strip() for x in row):
+                    continue
+                for c, i in idx.items():
+                    cell = row[i].strip() if i < len(row) else ""
+                    try:
+                        vals[c].append(float(cell) if cell else math.nan)
+                    except ValueError:
+                        raise InputError(f"{p}:{lineno}: column {src[c]!r} value {cell!r} is not a number") from None
+    except (UnicodeDecodeError, csv.Error, StopIteration) as exc:
+        raise InputError(f"{p}: not a readable CSV log ({type(exc).__name__})") from None
+    out = {c: np.asarray(v, float) * scales.get(c, 1.0) for c, v in vals.items()}
+    if len(out["time_s"]) == 0:
+        raise InputError(f"{p}: log has no data rows")
+    return out
+
+
+def _uniform(t: np.ndarray, ys: Sequence[np.ndarray], what: str) -> tuple[np.ndarray, list[np.ndarray], float]:
+    if len(t) < 2:
+        raise InputError(f"log has {len(t)} {what} sample(s); need many more")
+    dt = np.diff(t)
+    if not np.all(dt > 0):
+        raise InputError(f"log {what} times are not strictly increasing (row near t = {t[np.argmax(dt <= 0)]:.3f} s)")
+    period = float(np.median(dt))
+    if np.all(np.abs(dt - period) <= 0.01 * period):
+        return t, list(ys), period
+    n = int(math.floor((t[-1] - t[0]) / period + 1e-9)) + 1
+    grid = t[0] + period * np.arange(n)
+    return grid, [np.interp(grid, t, y) for y in ys], period
+
+
+def import_log(path: str | Path, plant=None, mapping: Mapping[str, str] | None = None,
+               scales: Mapping[str, float] | None = None, lqr_weights=None, dt_s: float = 0.01,
+               sg_window_s: float = 0.45, sg_polyorder: int = 3) -> Dataset:
+    """Read a vehicle log CSV and return a :class:`Dataset` in the project's format (module docstring)."""
+    from scipy.interpolate import CubicHermiteSpline
+    from scipy.signal import savgol_filter
+
+    from neurodob.bicycle import BicycleModel
+    from neurodob.lqr import LQRWeights, design_lqr
+    from neurodob.plant_config import load_plant
+
+    raw = read_log_csv(path, mapping, scales)
+    t = raw["time_s"]
+    if not np.all(np.isfinite(t)):
+        raise InputError(f"{path}: time_s has empty or non-finite cells")
+    lane = np.isfinite(raw["e_y_m"]) & np.isfinite(raw["e_psi_rad"])
+    fast = np.isfinite(raw["steer_rad"]) & np.isfinite(raw["speed_mps"])
+    tl, (ey_l, ep_l), lane_dt = _uniform(t[lane], [raw["e_y_m"][lane], raw["e_psi_rad"][lane]], "lane")
+    tf, (st_f, sp_f), fast_dt = _uniform(t[fast], [raw["steer_rad"][fast], raw["speed_mps"][fast]], "steer/speed")
+    win = max(sg_polyorder + 2, int(round(sg_window_s / lane_dt)))
+    win += 1 - win % 2
+    if len(tl) < win:
+        raise InputError(f"{path}: only {len(tl)} lane samples; the derivative filter needs at least {win}")
+    t0, t1 = max(tl[0], tf[0]), min(tl[-1], tf[-1])
+    n = int(math.floor((t1 - t0) / dt_s + 1e-9)) + 1
+    if n < 10:
+        raise InputError(f"{path}: lane and steering samples overlap for only {max(t1 - t0, 0):.2f} s")
+    grid = t0 + dt_s * np.arange(n)
+    cols = {"time_s": grid}
+    for name, y in (("e_y", ey_l), ("e_psi", ep_l)):
+        ys = savgol_filter(y, win, sg_polyorder, deriv=0, mode="interp")
+        dys = savgol_filter(y, win, sg_polyorder, deriv=1, delta=lane_dt, mode="interp")
+        spl = CubicHermiteSpline(tl, ys, dys)
+        cols[name] = spl(grid)
+        cols[name + "_dot"] = spl(grid, 1)
+    speed = np.interp(grid, tf, sp_f)
+    cols["speed_mps"] = speed
+    cols["delta_d"] = np.interp(grid, tf, st_f)
+    vx = float(np.mean(speed))
+    if not vx >= 1.0:
+        raise InputError(f"{path}: mean speed {vx:.3f} m/s is too low for the LQR model (need >= 1 m/s)")
+    plant_cfg = load_plant(plant)
+    model = BicycleModel.from_plant(plant_cfg, vx_mps=vx, ts_s=dt_s)
+    K = design_lqr(model, lqr_weights or LQRWeights())
+    X = np.stack([cols["e_y"], cols["e_y_dot"], cols["e_psi"], cols["e_psi_dot"]], axis=1)
+    cols["delta_lqr"] = -(X @ K.reshape(4))
+    cols["s_m"] = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * dt_s)])
+    cols["kappa_1pm"] = np.full(n, np.nan)
+    order = ("time_s", "s_m", "kappa_1pm", "speed_mps", "e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr", "delta_d")
+    meta = {"source": str(path), "driver": "log", "road": None, "plant": plant_cfg.name, "seed": None,
+            "lqr_K": K.reshape(-1).tolist(), "lqr_speed_mps": vx, "dt_s": dt_s, "lane_period_s": lane_dt,
+            "fast_period_s": fast_dt, "sg_window_samples": win, "sg_polyorder": sg_polyorder,
+            "sg_cutoff_hz_approx": (sg_polyorder + 1) / (3.2 * win - 4.6) / lane_dt,
+            "mapping": dict(mapping or {}), "scales": dict(scales or {}), "package_versions": package_versions()}
+    return Dataset({k: cols[k] for k in order}, meta, None)
+
+
+def resample_to_sensor_rates(time_s, e_y, e_psi, steer, speed, seed: int | None = 0,
+                             lane_period_s: float = 0.05, fast_period_s: float = 0.01,
+                             noise_e_y_m: float = 0.01, noise_e_psi_rad: float = 0.001,
+                             noise_steer_rad: float = 2e-4, noise_speed_mps: float = 0.02) -> list[dict]:
+    """Rows of a log CSV (dicts keyed by :data:`LOG_COLUMNS`, None = empty cell) from a simulated drive.
+
+    The signals (any time base) are linearly interpolated onto a ``fast_period_s`` grid; lane
+    columns are filled on every ``lane_period_s / fast_period_s``-th row only (must be a whole
+    number). Gaussian noise with the given standard deviations is added, seeded by
+    ``SeedSequence(seed).spawn(4)`` (one stream per signal).
+    """
+    t = np.asarray(time_s, float)
+    ratio = lane_period_s / fast_period_s
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise InputError(f"lane_period_s = {lane_period_s} must be a whole multiple of fast_period_s = {fast_period_s}")
+    ratio = int(round(ratio))
+    n = int(math.floor((t[-1] - t[0]) / fast_period_s + 1e-9)) + 1
+    grid = t[0] + fast_period_s * np.arange(n)
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
+    sig = []
+    for y, sd, rng in zip((e_y, e_psi, steer, speed), (noise_e_y_m, noise_e_psi_rad, noise_steer_rad, noise_speed_mps),
+                          rngs):
+        v = np.interp(grid, t, np.asarray(y, float))
+        sig.append(v + sd * rng.standard_normal(n) if sd > 0 else v)
+    rows = []
+    for i in range(n):
+        is_lane = i % ratio == 0
+        rows.append({"time_s": round(float(grid[i]), 9),
+                     "e_y_m": float(sig[0][i]) if is_lane else None,
+                     "e_psi_rad": float(sig[1][i]) if is_lane else None,
+                     "steer_rad": float(sig[2][i]), "speed_mps": float(sig[3][i])})
+    return rows
+
+
+def write_log_csv(path: str | Path, rows: Sequence[Mapping]) -> Path:
+    """Write rows from :func:`resample_to_sensor_rates` as a log CSV, atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(LOG_COLUMNS)
+    for r in rows:
+        w.writerow(["" if r[c] is None else (f"{r[c]:.9g}" if c != "time_s" else f"{r[c]:.6f}") for c in LOG_COLUMNS])
+    data = buf.getvalue().encode("utf-8")
+    return atomic_write(path, lambda fh: fh.write(data))
+
+
+def replay(dataset: Dataset, controller) -> dict:
+    """Open-loop replay on a log: steering RMSE [rad] of LQR and LQR+NeuroDOB against the driver.
+
+    Uses the dataset's ``delta_lqr`` column (the LQR the data were made with) and the controller's
+    clamped network (``NeuroDOBController.compensation``) on the dataset columns of its features.
+    ``change_percent`` = 100 (rmse_neurodob - rmse_lqr) / rmse_lqr (negative = closer to the driver).
+    """
+    feats = controller.net.features
+    missing = [FEATURE_COLUMNS[f] for f in feats if FEATURE_COLUMNS[f] not in dataset.columns]
+    if missing:
+        raise InputError(f"{dataset.path or 'dataset'}: model needs column {missing[0]!r}, which the data lack")
+    S = np.stack([dataset.columns[FEATURE_COLUMNS[f]] for f in feats], axis=1)
+    dl, dd = dataset["delta_lqr"], dataset["delta_d"]
+    ok = np.all(np.isfinite(S), axis=1) & np.isfinite(dl) & np.isfinite(dd)
+    if not ok.any():
+        raise InputError(f"{dataset.path or 'dataset'}: no rows with finite features")
+    dc = controller.compensation(S[ok])
+    r_lqr = float(np.sqrt(np.mean((dl[ok] - dd[ok]) ** 2)))
+    r_nd = float(np.sqrt(np.mean((dl[ok] + dc - dd[ok]) ** 2)))
+    return {"rmse_steer_lqr_rad": r_lqr, "rmse_steer_neurodob_rad": r_nd,
+            "change_percent": 100.0 * (r_nd - r_lqr) / r_lqr if r_lqr > 0 else float("nan"),
+            "n_rows": int(ok.sum()), "epsilon1_rad": controller.epsilon1_rad,
+            "clamped_fraction": float(np.mean(np.abs(dc) >= controller.epsilon1_rad))}
