@@ -42,7 +42,7 @@
     <!-- chassis frame origin = whole-car centre of gravity at static ride height (x forward, y left) -->
     <body name="chassis" pos="0 0 0.52" childclass="car">
       <freejoint name="root"/>
-      <inertial pos="0.0434 0 0.0269" mass="1194" diaginertia="450 1600 1407"/>
+      <inertial pos="0.0183 0 0.0141" mass="1194" diaginertia="457 1599 1336"/>
       <geom name="body_lower" class="visual" type="box" size="2.0 0.85 0.3" pos="-0.25 0 0.05"/>
       <geom name="body_cabin" class="visual" type="box" size="1.1 0.75 0.28" pos="-0.45 0 0.6"
             rgba="0.6 0.7 0.85 0.8"/>
