@@ -48,6 +48,7 @@ DS_MAX_M = 0.1                      # dense grid spacing bound [m]
 MAX_ABS_CURVATURE_1PM = 1.0         # loader limit on |kappa| (radius >= 1 m) [1/m]
 MAX_ROAD_LENGTH_M = 200_000.0       # loader limit on the total length [m]
 _FRESNEL_U_MAX = 30.0               # beyond this the Fresnel form loses digits to cancellation
+_END_TOL_M = 1e-6                   # the tracker reports `done` within this of the end [m]
 _FRESNEL_SCALE_MAX_M = 1.0e4        # sqrt(pi/|dkappa|) bound for the same reason [m]
 
 
@@ -329,7 +330,7 @@ class FrenetTracker:
 
     Errors (Rajamani): ``e_y`` [m] lateral offset, left of the centreline positive;
     ``e_psi = wrap(psi - psi_road(s))`` [rad]; ``e_y_dot = v_y + v_x e_psi`` [m/s];
-    ``e_psi_dot = r - v_x kappa(s)`` [rad/s]. ``done`` becomes True once ``s`` reaches the end of the road.
+    ``e_psi_dot = r - v_x kappa(s)`` [rad/s]. ``done`` becomes True once ``s`` reaches the end of the road (within 1 um).
     Pure-Python scalar math on lists: a few microseconds per update.
     """
 
@@ -348,10 +349,10 @@ class FrenetTracker:
         dx, dy = np.diff(road.x_m), np.diff(road.y_m)
         self._DX = dx.tolist()
         self._DY = dy.tolist()
-        self._INVH2 = (1.0 / (dx * dx + dy * dy)).tolist()
+        self._INVH2 = (1.0 / np.maximum(dx * dx + dy * dy, 1e-30)).tolist()
         self._H = np.diff(road.s_m).tolist()
         self._last = len(self._S) - 2
-        self._max_steps = int(self.window_m / min(self._H)) + 2
+        self._max_steps = int(self.window_m / max(self._H)) + 2   # grid intervals walked per update at most
         self._length = road.length_m
         self.reset()
 
@@ -363,7 +364,7 @@ class FrenetTracker:
         self.kappa_1pm = self.road.curvature_at(s0)
         self.e_y_m = 0.0
         self.e_psi_rad = 0.0
-        self.done = s0 >= self._length
+        self.done = s0 >= self._length - _END_TOL_M
 
     def _local(self, i: int, u: float):
         """Exact centreline point, heading and curvature at ``u`` [m] past grid node ``i``."""
@@ -411,7 +412,9 @@ class FrenetTracker:
         cx, cy, p1, c1, s1, kap = self._local(i, u)
         ex, ey = x - cx, y - cy
         e_lat = ey * c1 - ex * s1
-        u += (ex * c1 + ey * s1) / (1.0 - kap * e_lat)
+        den = 1.0 - kap * e_lat
+        if den > 0.1:  # skip near the centre of curvature, where the foot point is ill-defined
+            u += (ex * c1 + ey * s1) / den
         s = self._S[i] + u
         if s <= 0.0:
             i, u, s = 0, 0.0, 0.0
@@ -420,9 +423,15 @@ class FrenetTracker:
         elif u > h and i < self._last:
             i += 1
             u -= h
+            if u > self._H[i]:
+                u = self._H[i]
+            s = self._S[i] + u
         elif u < 0.0 and i > 0:
             i -= 1
             u += self._H[i]
+            if u < 0.0:
+                u = 0.0
+            s = self._S[i] + u
         cx, cy, p1, c1, s1, kap = self._local(i, u)
         e_y = (y - cy) * c1 - (x - cx) * s1
         e_psi = (psi - p1 + math.pi) % (2.0 * math.pi) - math.pi
@@ -431,7 +440,7 @@ class FrenetTracker:
         self.e_y_m = e_y
         self.e_psi_rad = e_psi
         self.kappa_1pm = kap
-        self.done = s >= self._length
+        self.done = s >= self._length - _END_TOL_M
         return s, e_y, v_y + v_x * e_psi, e_psi, r - v_x * kap, kap
 
     def curvature_ahead(self, d_m: float) -> float:
