@@ -1,0 +1,52 @@
+"""Driver-in-the-loop data collection (the paper's training data).
+
+The surrogate driver steers the plant; at every control step the four error states, the LQR
+command computed *in shadow* from the same state (δ_LQR, not applied) and the driver's command δ_d
+are logged with time, arc length, curvature and speed, as the paper logs them in CarSim.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from neurodob import signals as S
+from neurodob.controllers import make_controller
+from neurodob.plant import Plant
+from neurodob.plant_config import load_plant
+from neurodob.rollout import rollout
+
+
+def collect(road, driver="D0", plant="default", duration_s: float | None = None, seed: int = 0,
+            lqr_weights=None) -> tuple[dict, dict]:
+    """Drive ``road`` with ``driver``; returns ``(columns, metadata)`` for
+    :func:`neurodob.learning.dataset.save_dataset`.
+
+    ``plant`` may be a :class:`~neurodob.plant.Plant` to reuse (its road is then used).
+    """
+    if not isinstance(plant, Plant):
+        plant = Plant(load_plant(plant), road=road)
+    cfg = plant.cfg
+    drv = make_controller("driver", plant=cfg, driver=driver)
+    kw = {} if lqr_weights is None else {"weights": lqr_weights}
+    lqr = make_controller("lqr", plant=cfg, **kw)
+    traj = rollout(drv, plant=plant, duration_s=duration_s, seed=seed, shadow={"lqr": lqr}, record_qpos=False)
+    o = traj.obs
+    columns = {
+        "time_s": o[:, S.TIME].copy(), "s_m": o[:, S.S].copy(), "kappa_1pm": o[:, S.KAPPA].copy(),
+        "speed_mps": o[:, S.SPEED].copy(), "e_y": o[:, S.E_Y].copy(), "e_y_dot": o[:, S.E_Y_DOT].copy(),
+        "e_psi": o[:, S.E_PSI].copy(), "e_psi_dot": o[:, S.E_PSI_DOT].copy(),
+        "delta_lqr": traj.shadow_steer_rad["lqr"].copy(), "delta_d": traj.steer_cmd_rad.copy(),
+        "kappa_preview_1pm": o[:, S.KAPPA_PREVIEW].copy(),
+    }
+    driver_name = getattr(drv, "config", None)
+    metadata = {
+        "source": "neurodob collect",
+        "road": plant.road.name if plant.road is not None else None,
+        "driver": getattr(driver_name, "name", str(driver)),
+        "plant": cfg.name,
+        "plant_config": cfg.to_dict(),
+        "seed": seed,
+        "duration_s": float(len(traj) * plant.control_timestep_s),
+        "termination": traj.info["termination"],
+        "lqr_gain": np.asarray(lqr.K).ravel().tolist() if hasattr(lqr, "K") else None,
+    }
+    return columns, metadata

@@ -1,0 +1,28 @@
+"""``neurodob collect``: driver-in-the-loop data (e_y, ė_y, e_ψ, ė_ψ, δ_LQR in shadow, δ_d) to a dataset file."""
+from __future__ import annotations
+
+HELP = "drive a road with a surrogate driver and log the NeuroDOB training data (written atomically)"
+
+
+def configure(parser) -> None:
+    parser.add_argument("--road", required=True, help="built-in road name or road YAML file")
+    parser.add_argument("--driver", default="D0", help="driver profile name or YAML file (default D0)")
+    parser.add_argument("--plant", default="default", help="plant profile name or YAML file")
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the whole road)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", required=True, help="output .npz dataset")
+
+
+def run(args) -> int:
+    from neurodob.collect import collect
+    from neurodob.config import check_range
+    from neurodob.learning.dataset import save_dataset
+
+    if args.duration is not None:
+        check_range("--duration", args.duration, 0.0, 3600.0, lo_open=True)
+    check_range("--seed", args.seed, 0, 2**63 - 1)
+    columns, meta = collect(args.road, args.driver, args.plant, args.duration, args.seed)
+    path = save_dataset(args.out, columns, meta)
+    print(f"wrote {path}: {len(columns['time_s'])} samples, {meta['duration_s']:.1f} s of {meta['driver']} "
+          f"on {meta['road']} ({meta['termination']})")
+    return 0
