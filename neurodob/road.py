@@ -109,6 +109,7 @@ class RoadSpec:
 
     @property
     def length_m(self) -> float:
+        """Total length [m]."""
         return float(sum(seg.length_m for seg in self.segments))
 
 
@@ -188,12 +189,8 @@ def _segment_positions(x0: float, y0: float, psi0: float, k0: float, c: float,
     half = 0.5 * (b - a)[:, 0]
     dx = half * (np.cos(psi) @ weights)
     dy = half * (np.sin(psi) @ weights)
-    x = x0 + np.concatenate(([0.0], np.cumsum(dx)))
+    x = x0 + np.concatenate(([0.0], np.cumsum(dx)))   # u[0] == 0: the grid starts at the segment start
     y = y0 + np.concatenate(([0.0], np.cumsum(dy)))
-    if u[0] != 0.0:  # the rule integrates from u[0]; shift to the segment start
-        xs, ys = _segment_positions(x0, y0, psi0, k0, c, np.array([0.0, float(u[0])]))
-        x += xs[-1] - x0
-        y += ys[-1] - y0
     return x, y
 
 
@@ -254,6 +251,7 @@ class Road:
 
     @property
     def n_segments(self) -> int:
+        """Number of segments in the road's spec."""
         return len(self.spec.segments)
 
     @property

@@ -7,6 +7,7 @@ SPEED_50KMH_MPS = 50.0 / 3.6
 
 
 def configure(parser) -> None:
+    """Add the command's arguments to ``parser``."""
     parser.add_argument("road", metavar="ROAD", help="built-in road name (map1, map2, map3, highway, straight) or a road YAML file")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="write a plot of the road (x-y) and its curvature vs s")
@@ -44,6 +45,7 @@ def road_summary(road, bins: int = 20, ds_m: float = 0.1) -> dict:
 
 
 def format_summary(res: dict) -> str:
+    """The text report of :func:`road_summary`'s result."""
     h = res["histogram"]
     lines = [
         f"road {res['name']}: {res['length_m']:.1f} m ({res['duration_at_50kmh_s']:.1f} s at 50 km/h), "
@@ -97,6 +99,7 @@ def plot_road(road, path, res: dict) -> None:
 
 
 def run(args) -> int:
+    """Print the summary (text or JSON) and write the plot if asked; 0 on success."""
     import json
 
     from neurodob.road import load_road
