@@ -1,0 +1,286 @@
+"""Surrogate human drivers: a preview path follower with the human parts added.
+
+The steering law (``model: preview``) looks at the road ahead at one (far) or two (near and far)
+preview points ``T`` seconds ahead along the road (distance ``D = max(V_x T, min_preview_m)``) and
+steers onto the arc through the car that reaches the point, pure-pursuit style, with the driver's
+internal model of the car's steady yaw gain:
+
+    alpha    = angle of the previewed point seen from the CG, measured from the CG's direction of
+               travel (heading psi plus sideslip atan(v_y / V_x))
+    c_i      = 2 sin(alpha) / l_d          curvature of the arc through the car to point i [1/m]
+    c        = (1 - w_near) c_far + w_near c_near
+    c        = (1 - w_ff) c + w_ff kappa(s + V_x T_ff)       optional curvature feed-forward blend
+    delta_0  = gain (L + K_us V_x^2) c                        demanded road-wheel angle [rad]
+
+On a constant-radius curve every preview point lies on the arc the car is on, so c = kappa and with
+``gain = 1`` the driver holds the lane centre exactly (the MacAdam / CarSim idea of steering from the
+predicted path error, in its simplest geometric form). Then the human parts, in this order:
+
+1. curve cutting: each previewed point is moved towards the inside of the curve by
+   ``cut_gain_m_per_1pm * kappa`` (capped at ``cut_max_m``), so the car runs on an inner line;
+2. reaction (transport) delay ``delay_s``, a buffer of whole control periods;
+3. neuromuscular lag, first order with time constant ``lag_s``;
+4. steering-rate limit ``steer_rate_limit_radps`` (0 = none);
+5. motor noise: band-limited (first-order, ``noise_bandwidth_hz``) Gaussian noise with standard
+   deviation ``noise_std_rad``, seeded by the seed given to :meth:`PreviewDriver.reset`;
+6. clip to ``max_steer_rad``.
+
+All angles are road-wheel angles. Profiles live in ``neurodob/data/drivers`` (see its README).
+"""
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from neurodob.bicycle import BicycleModel
+from neurodob.config import check_range, from_dict, load_yaml, resolve_named_file
+from neurodob.controllers.base import Controller, seed_sequence
+from neurodob.errors import ConfigError
+from neurodob.signals import PSI, S, SPEED, V_Y, X, Y
+
+__all__ = ["DriverConfig", "PreviewDriver", "load_driver", "driver_names", "DRIVER_DIR"]
+
+DRIVER_DIR = Path(__file__).resolve().parent.parent / "data" / "drivers"
+_NOISE_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """A preview driver profile. The first six keys are required in a driver file."""
+
+    model: Literal["preview"]
+    preview_time_s: float               # far preview time T [s]
+    delay_s: float                      # reaction (transport) delay [s]
+    lag_s: float                        # neuromuscular first-order lag time constant [s]; 0 = none
+    gain: float                         # multiplier on the geometric steering demand [-]
+    noise_std_rad: float                # motor noise standard deviation at the road wheel [rad]
+    name: str = ""
+    description: str = ""
+    near_preview_time_s: float = 0.0    # second, near preview point [s]; 0 = single-point model
+    near_weight: float = 0.0            # weight of the near point's demand in [0, 1)
+    curvature_ff_weight: float = 0.0    # share of the curve taken from its curvature ahead, [0, 1]
+    curvature_ff_time_s: float = 0.0    # where that curvature is read, ahead of the car [s]
+    cut_gain_m_per_1pm: float = 0.0     # inward target offset per unit curvature [m per 1/m]
+    cut_max_m: float = 1.0              # cap of that offset [m]
+    steer_rate_limit_radps: float = 0.0  # road-wheel rate limit [rad/s]; 0 = none
+    noise_bandwidth_hz: float = 2.0     # corner of the first-order noise filter [Hz]; 0 = white
+    max_steer_rad: float = 0.5          # road-wheel angle limit [rad]
+    min_preview_m: float = 2.0          # shortest preview distance (low speed) [m]
+
+    def __post_init__(self):
+        check_range("preview_time_s", self.preview_time_s, 0.1, 5.0)
+        check_range("delay_s", self.delay_s, 0.0, 1.0)
+        check_range("lag_s", self.lag_s, 0.0, 1.0)
+        check_range("gain", self.gain, 0.0, 5.0, lo_open=True)
+        check_range("noise_std_rad", self.noise_std_rad, 0.0, 0.1)
+        check_range("near_preview_time_s", self.near_preview_time_s, 0.0, self.preview_time_s)
+        check_range("near_weight", self.near_weight, 0.0, 1.0, hi_open=True)
+        if self.near_weight > 0.0 and self.near_preview_time_s <= 0.0:
+            raise ConfigError(f"near_weight = {self.near_weight!r} needs near_preview_time_s > 0")
+        check_range("curvature_ff_weight", self.curvature_ff_weight, 0.0, 1.0)
+        check_range("curvature_ff_time_s", self.curvature_ff_time_s, 0.0, 5.0)
+        check_range("cut_gain_m_per_1pm", self.cut_gain_m_per_1pm, 0.0, 500.0)
+        check_range("cut_max_m", self.cut_max_m, 0.0, 3.0)
+        check_range("steer_rate_limit_radps", self.steer_rate_limit_radps, 0.0, 10.0)
+        check_range("noise_bandwidth_hz", self.noise_bandwidth_hz, 0.0, 50.0)
+        check_range("max_steer_rad", self.max_steer_rad, 0.01, 1.0)
+        check_range("min_preview_m", self.min_preview_m, 0.5, 50.0)
+
+
+def driver_names() -> list[str]:
+    """Built-in driver profiles (``neurodob/data/drivers/*.yaml``)."""
+    return sorted(p.stem for p in DRIVER_DIR.glob("*.yaml"))
+
+
+def load_driver(spec: "str | DriverConfig") -> DriverConfig:
+    """A driver profile by built-in name (``D0``, ``D1``, ...) or a YAML path; errors name the field."""
+    if isinstance(spec, DriverConfig):
+        return spec
+    path = resolve_named_file(str(spec), DRIVER_DIR, "driver")
+    data = load_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of driver parameters")
+    data = dict(data)
+    data.setdefault("name", path.stem)
+    try:
+        return from_dict(DriverConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+class _Track:
+    """The road centreline as python lists, linearly interpolated (fast scalar look-ups in ``step``).
+
+    Uses the road's dense grid (``s_m, x_m, y_m, psi_rad, kappa_1pm``, spacing <= 0.1 m) when it has
+    one; otherwise samples ``position``/``heading_at``/``curvature_at`` every 0.1 m once.
+    """
+
+    def __init__(self, road, ds_m: float = 0.1):
+        self.length_m = float(road.length_m)
+        if all(hasattr(road, a) for a in ("s_m", "x_m", "y_m", "psi_rad", "kappa_1pm")):
+            s, x, y = np.asarray(road.s_m, float), np.asarray(road.x_m, float), np.asarray(road.y_m, float)
+            p, k = np.asarray(road.psi_rad, float), np.asarray(road.kappa_1pm, float)
+        else:
+            s = np.linspace(0.0, self.length_m, max(2, int(math.ceil(self.length_m / ds_m)) + 1))
+            pts = [road.position(float(v)) for v in s]
+            x = np.array([float(q[0]) for q in pts])
+            y = np.array([float(q[1]) for q in pts])
+            p = np.array([float(road.heading_at(float(v))) for v in s])
+            k = np.array([float(road.curvature_at(float(v))) for v in s])
+        self.s, self.x, self.y = s.tolist(), x.tolist(), y.tolist()
+        self.p, self.k = p.tolist(), k.tolist()
+        self._n2 = len(self.s) - 2
+
+    def sample(self, sp: float) -> tuple[float, float, float, float]:
+        """``(x [m], y [m], heading [rad], curvature [1/m])`` at arc length ``sp`` (clipped to the road)."""
+        s = self.s
+        i = bisect_right(s, sp) - 1
+        i = 0 if i < 0 else (self._n2 if i > self._n2 else i)
+        s0 = s[i]
+        f = (sp - s0) / (s[i + 1] - s0)
+        f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+        x, y, p, k = self.x, self.y, self.p, self.k
+        return (x[i] + f * (x[i + 1] - x[i]), y[i] + f * (y[i + 1] - y[i]),
+                p[i] + f * (p[i + 1] - p[i]), k[i] + f * (k[i + 1] - k[i]))
+
+
+class PreviewDriver(Controller):
+    """Preview path follower with delay, lag, rate limit, noise and curve cutting."""
+
+    def __init__(self, config: DriverConfig, model: BicycleModel):
+        self.config = config
+        self.model = model
+        self.name = f"driver:{config.name}" if config.name else "driver"
+        ts = model.ts_s
+        self._ts = ts
+        self._L = model.wheelbase_m
+        self._kus = model.understeer_gradient
+        self._gain = config.gain
+        self._t_far = config.preview_time_s
+        self._t_near = config.near_preview_time_s
+        self._w_near = config.near_weight
+        self._w_ff = config.curvature_ff_weight
+        self._t_ff = config.curvature_ff_time_s
+        self._cut = config.cut_gain_m_per_1pm
+        self._cut_max = config.cut_max_m
+        self._dmin = config.min_preview_m
+        self._n_delay = int(round(config.delay_s / ts))
+        self._a_lag = 1.0 if config.lag_s == 0.0 else 1.0 - math.exp(-ts / config.lag_s)
+        self._du_max = config.steer_rate_limit_radps * ts if config.steer_rate_limit_radps > 0 else math.inf
+        self._umax = config.max_steer_rad
+        sigma = config.noise_std_rad
+        if config.noise_bandwidth_hz > 0.0:
+            rho = math.exp(-2.0 * math.pi * config.noise_bandwidth_hz * ts)
+        else:
+            rho = 0.0
+        self._rho = rho
+        self._w_scale = sigma * math.sqrt(1.0 - rho * rho)
+        self._sigma = sigma
+        self._road = None
+        self.reset(None, 0)
+
+    # -- state ------------------------------------------------------------------------------------
+    def reset(self, road=None, seed=None) -> None:
+        """Attach ``road`` (needed before :meth:`step`), clear buffers and filters, re-seed the noise."""
+        self._road = road
+        if road is not None:
+            self._track = _Track(road)
+            self._length = self._track.length_m
+            xe, ye, he, _ = self._track.sample(self._length)
+            self._end = (xe, ye, he)
+        self._buf = [0.0] * max(self._n_delay, 1)
+        self._ibuf = 0
+        self._u_lag = 0.0
+        self._u_rl = 0.0
+        self._rng = np.random.default_rng(seed_sequence(seed))
+        self._noise = 0.0
+        if self._sigma > 0.0:
+            # stationary start: the first sample already has the profile's standard deviation
+            self._noise = float(self._rng.standard_normal()) * self._sigma
+        self._wblock = []
+        self._iw = 0
+        self.demand_rad = 0.0
+
+    # -- geometry ---------------------------------------------------------------------------------
+    def _target(self, sp: float) -> tuple[float, float, float, float]:
+        """Road point at arc length ``sp`` [m] and the aim point (shifted inwards when cutting)."""
+        if sp <= self._length:
+            px, py, h, k = self._track.sample(sp)
+            if self._cut > 0.0:
+                off = self._cut * k
+                m = self._cut_max
+                off = m if off > m else (-m if off < -m else off)
+                return px, py, px - off * math.sin(h), py + off * math.cos(h)
+            return px, py, px, py
+        xe, ye, he = self._end                      # past the end: the road continues straight
+        d = sp - self._length
+        px, py = xe + d * math.cos(he), ye + d * math.sin(he)
+        return px, py, px, py
+
+    @staticmethod
+    def _arc(px, py, x, y, c, s) -> float:
+        """Curvature [1/m] of the arc through (x, y) with direction (c, s) that reaches (px, py)."""
+        dx, dy = px - x, py - y
+        lx = c * dx + s * dy
+        ly = -s * dx + c * dy
+        d2 = lx * lx + ly * ly
+        return 0.0 if d2 < 1e-6 else 2.0 * ly / d2
+
+    # -- control ----------------------------------------------------------------------------------
+    def step(self, obs) -> float:
+        """Road-wheel angle [rad] the driver applies this period."""
+        if self._road is None:
+            raise ConfigError("a preview driver needs a road: call reset(road, seed) before step()")
+        s, x, y, v = obs[S], obs[X], obs[Y], obs[SPEED]
+        vt = v if v > 0.1 else 0.1
+        chi = obs[PSI] + math.atan2(obs[V_Y], vt)        # direction of travel of the CG
+        c, sn = math.cos(chi), math.sin(chi)
+        w_ff = self._w_ff
+        if w_ff > 0.0:                                  # the road's own arc from the car's station
+            rx, ry, hr, _ = self._track.sample(s if s < self._length else self._length)
+            rc, rs = math.cos(hr), math.sin(hr)
+        d = vt * self._t_far
+        qx, qy, px, py = self._target(s + (d if d > self._dmin else self._dmin))
+        curv = self._arc(px, py, x, y, c, sn)
+        if w_ff > 0.0:
+            curv -= w_ff * self._arc(qx, qy, rx, ry, rc, rs)
+        if self._w_near > 0.0:
+            d = vt * self._t_near
+            qx, qy, px, py = self._target(s + (d if d > self._dmin else self._dmin))
+            near = self._arc(px, py, x, y, c, sn)
+            if w_ff > 0.0:
+                near -= w_ff * self._arc(qx, qy, rx, ry, rc, rs)
+            curv += self._w_near * (near - curv)
+        if w_ff > 0.0:
+            sf = s + vt * self._t_ff
+            curv += w_ff * (self._track.sample(sf)[3] if sf <= self._length else 0.0)
+        u = self._gain * (self._L + self._kus * vt * vt) * curv
+        self.demand_rad = u
+        if self._n_delay:
+            buf, i = self._buf, self._ibuf
+            u, buf[i] = buf[i], u
+            self._ibuf = i + 1 if i + 1 < self._n_delay else 0
+        lag = self._u_lag + self._a_lag * (u - self._u_lag)
+        self._u_lag = lag
+        du = lag - self._u_rl
+        m = self._du_max
+        u = self._u_rl + (m if du > m else (-m if du < -m else du))
+        self._u_rl = u
+        if self._sigma > 0.0:
+            self._noise = self._rho * self._noise + self._w_scale * self._white()
+            u += self._noise
+        m = self._umax
+        return m if u > m else (-m if u < -m else u)
+
+    def _white(self) -> float:
+        if self._iw >= len(self._wblock):
+            self._wblock = self._rng.standard_normal(_NOISE_BLOCK).tolist()
+            self._iw = 0
+        w = self._wblock[self._iw]
+        self._iw += 1
+        return w
