@@ -21,6 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from neurodob import signals
+from neurodob.controllers.base import Controller
 from neurodob.errors import InputError
 
 __all__ = ["FoldedMLP", "NeuroDOBController", "FEATURE_OBS_INDEX"]
@@ -123,7 +124,7 @@ class FoldedMLP:
         return (h @ self.weights[-1].T + self.biases[-1])[:, 0]
 
 
-class NeuroDOBController:
+class NeuroDOBController(Controller):
     """LQR + bounded NeuroDOB compensation: ``delta = -K x + clip(f(s), -epsilon1, epsilon1)``.
 
     ``step`` does no allocation beyond python floats and no torch; ``last_delta_c`` and
