@@ -50,3 +50,21 @@ def collect(road, driver="D0", plant="default", duration_s: float | None = None,
         "lqr_gain": np.asarray(lqr.K).ravel().tolist() if hasattr(lqr, "K") else None,
     }
     return columns, metadata
+
+
+EXAMPLE_LOG = __import__("pathlib").Path(__file__).resolve().parent / "data" / "logs" / "highway_example.csv"
+
+
+def make_example_log(path=EXAMPLE_LOG, driver="D1", road="highway", speed_kmh: float = 85.0, seed: int = 0):
+    """The shipped "real vehicle" example log: ``driver`` on ``road`` at ``speed_kmh`` in the default
+    plant, resampled to the sensor rates of a production car (lane data every 0.05 s, steering and
+    speed every 0.01 s) with sensor noise, written as a log CSV (columns of
+    :data:`neurodob.learning.logs.LOG_COLUMNS`)."""
+    from neurodob.learning.logs import resample_to_sensor_rates, write_log_csv
+
+    cfg = load_plant("default").replace(**{"speed.speed_mps": speed_kmh / 3.6})
+    noise_seed = int(np.random.SeedSequence(seed).generate_state(1)[0])  # independent of the drive's
+    columns, _ = collect(road, driver, cfg, seed=seed)
+    rows = resample_to_sensor_rates(columns["time_s"], columns["e_y"], columns["e_psi"], columns["delta_d"],
+                                    columns["speed_mps"], seed=noise_seed)
+    return write_log_csv(path, rows)

@@ -177,6 +177,9 @@ def atomic_write(path: str | os.PathLike, write_fn, mode: str = "wb") -> Path:
             write_fn(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual permissions
         os.replace(tmp, path)
     except BaseException:
         try:
