@@ -219,7 +219,7 @@ class Plant:
         v = self._speed_ref
         d.qvel[0:3] = (v * math.cos(psi0), v * math.sin(psi0), 0.0)
         mujoco.mj_forward(m, d)
-        self._alpha_eff[:] = 0.0
+        self._tyre_state[:] = 0.0   # all tyre state (slip, forces, loads): a reused plant starts as a new one
         self._speed_int = 0.0
         self._steer_target = 0.0
         self._steer_buffer = [0.0] * (self._delay_steps + 1)
