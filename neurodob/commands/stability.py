@@ -7,7 +7,7 @@ HELP = "Theorem 1 for a trained model on a road: Schur check, Lyapunov constants
 def configure(parser) -> None:
     parser.add_argument("--model", required=True, metavar="FILE", help="NeuroDOB checkpoint (its epsilon1)")
     parser.add_argument("--road", required=True, metavar="ROAD", help="road name or YAML (eps2 = V_x max|kappa|)")
-    parser.add_argument("--plant", default=None, help="plant profile (default: the checkpoint's, else default)")
+    parser.add_argument("--plant", default=None, help="plant profile (default: the one the training data were collected on, else default)")
     parser.add_argument("--epsilon1", type=float, default=None, metavar="RAD", help="override the model's epsilon1")
     parser.add_argument("--json", action="store_true", help="print JSON")
 
@@ -37,21 +37,28 @@ def run(args) -> int:
     import json
 
     from neurodob.bicycle import BicycleModel
+    from neurodob.config import from_dict
     from neurodob.errors import NeurodobError
     from neurodob.learning.stability import stability_report
     from neurodob.learning.train import load_checkpoint
     from neurodob.lqr import design_lqr
-    from neurodob.plant_config import load_plant
+    from neurodob.plant_config import PlantConfig, load_plant
     from neurodob.road import load_road
 
     ckpt = load_checkpoint(args.model)
     plant_spec = args.plant
-    if plant_spec is None:
-        plant_spec = ckpt.get("plant") or "default"
-        try:
-            plant_cfg = load_plant(plant_spec)
-        except NeurodobError:
-            plant_cfg = load_plant("default")
+    if plant_spec is None:  # the plant the training data came from, else the default profile
+        plant_cfg = None
+        if isinstance(ckpt.get("plant_config"), dict):
+            try:
+                plant_cfg = from_dict(PlantConfig, ckpt["plant_config"])
+            except NeurodobError:
+                plant_cfg = None
+        if plant_cfg is None:
+            try:
+                plant_cfg = load_plant(ckpt.get("plant") or "default")
+            except NeurodobError:
+                plant_cfg = load_plant("default")
     else:
         plant_cfg = load_plant(plant_spec)
     road = load_road(args.road)

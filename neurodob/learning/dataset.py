@@ -17,7 +17,8 @@ Preprocessing (:func:`preprocess`), applied per dataset file and per continuous 
    interpolation. Rows with a non-finite value in any used column are dropped.
 2. *Outlier removal*: with the target ``delta_c = delta_d - delta_lqr``, a row is dropped when its
    robust z-score ``0.6745 |delta_c - median| / MAD`` exceeds ``z_max`` (default 6; skipped if the
-   MAD is 0), or when ``|delta_d|`` exceeds the actuator range ``steer_limit_rad``.
+   MAD is 0; median and MAD over all rows of all files together), or when ``|delta_d|`` exceeds
+   the actuator range ``steer_limit_rad`` (0.6 rad, the default plant's road-wheel limit).
 3. *Standardisation*: :func:`standardisation` returns the means and standard deviations (computed on
    the training split by :mod:`neurodob.learning.train` and stored in the checkpoint).
 """

@@ -29,7 +29,8 @@ Checkpoint: a plain dict of tensors and primitives (loads with ``torch.load(weig
     target_std [rad], epsilon1_rad, epsilon1_rule, train_config {TrainConfig as dict}, seed,
     metrics {epochs, best_epoch, best_val_loss, stopped_early, train_loss [..], val_loss [..],
     lr [..], n_train, n_val, seconds, seconds_per_epoch, preprocess {counts}}, datasets [{path,
-    road, driver, plant, seed, n_rows}], plant (name or None), package_versions
+    road, driver, plant, seed, n_rows}], plant (name or None), plant_config (the datasets' common
+    PlantConfig as a dict, or None), package_versions
 """
 from __future__ import annotations
 
@@ -276,8 +277,10 @@ def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConf
     finally:
         torch.set_num_threads(prev_threads)
         torch.use_deterministic_algorithms(prev_det)
-    plants = {d.metadata.get("plant") for d in datasets}
+    plants = {p if isinstance(p, str) else None for p in (d.metadata.get("plant") for d in datasets)}
     plant = plants.pop() if len(plants) == 1 else None
+    pcfgs = {json.dumps(d.metadata.get("plant_config"), sort_keys=True) for d in datasets}
+    plant_config = json.loads(pcfgs.pop()) if len(pcfgs) == 1 else None
     return {
         "format": CHECKPOINT_FORMAT,
         "format_version": CHECKPOINT_VERSION,
@@ -301,7 +304,8 @@ def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConf
             "preprocess": {k: v for k, v in pre.report.items()},
         },
         "datasets": [_summary(d) for d in datasets],
-        "plant": plant if isinstance(plant, str) else None,
+        "plant": plant,
+        "plant_config": plant_config if isinstance(plant_config, dict) else None,
         "package_versions": package_versions(),
     }
 
