@@ -1,0 +1,75 @@
+"""``neurodob evaluate``: one closed-loop run of a controller on a road; prints tracking metrics.
+
+With ``--driver D`` and a controller other than ``driver``, the driver runs in shadow on the same
+states (it sees every observation but does not act), and ``rmse_steer_vs_driver_rad`` compares the
+controller's steering with the driver's, as the paper compares steering against its driver.
+"""
+from __future__ import annotations
+
+HELP = "one closed-loop run of a controller on a road; prints e_y / e_psi / steering metrics"
+
+_KEYS = ("rmse_e_y_m", "max_abs_e_y_m", "rmse_e_psi_rad", "max_abs_e_psi_rad", "rmse_steer_rad",
+         "rms_steer_rate_radps", "rmse_steer_vs_driver_rad", "duration_s", "realtime_factor")
+
+
+def configure(parser) -> None:
+    """Add the command's arguments to ``parser``."""
+    parser.add_argument("--road", required=True, metavar="ROAD",
+                        help="built-in road name (map1, map2, ...) or a road YAML file")
+    parser.add_argument("--controller", required=True, metavar="NAME",
+                        help="lqr, lqr-ff, dob, lqr-ff-dob, driver or neurodob")
+    parser.add_argument("--driver", default=None, metavar="D",
+                        help="driver profile (D0, D1, ...) or YAML file: the controller for --controller driver, "
+                             "else run in shadow for rmse_steer_vs_driver_rad")
+    parser.add_argument("--model", default=None, metavar="FILE", help="NeuroDOB checkpoint (--controller neurodob)")
+    parser.add_argument("--plant", default="default", metavar="P", help="plant profile or YAML file (default: default)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="simulated time [s] (default: until the end of the road)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of plant, controller and driver noise")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def evaluate(road, controller: str, driver=None, model=None, plant="default", duration_s=None, seed: int = 0) -> dict:
+    """Run once and return the metrics of :func:`neurodob.rollout.trajectory_metrics` plus the run's settings."""
+    from neurodob.config import check_range
+    from neurodob.controllers import make_controller
+    from neurodob.plant_config import load_plant
+    from neurodob.road import load_road
+    from neurodob.rollout import rollout, trajectory_metrics
+
+    if duration_s is not None:
+        check_range("--duration", duration_s, 0.0, 1e5, lo_open=True)
+    check_range("--seed", seed, 0, 2**63 - 1)
+    road_obj = load_road(road)
+    cfg = load_plant(plant)
+    ctrl = make_controller(controller, plant=cfg, driver=driver, model=model)
+    shadow = {}
+    if driver is not None and controller != "driver":
+        shadow["driver"] = make_controller("driver", plant=cfg, driver=driver)
+    traj = rollout(ctrl, road_obj, cfg, duration_s=duration_s, seed=seed, shadow=shadow, record_qpos=False)
+    out = trajectory_metrics(traj)
+    out.update({"road": road_obj.name, "controller": getattr(ctrl, "name", controller), "plant": cfg.name,
+                "driver": None if driver is None else str(driver), "seed": seed})
+    return out
+
+
+def format_metrics(res: dict) -> str:
+    """Text report of :func:`evaluate`'s result."""
+    head = (f"{res['controller']} on {res['road']} (plant {res['plant']}, seed {res['seed']}"
+            + (f", driver {res['driver']}" if res.get("driver") else "") + f"): "
+            f"{res['duration_s']:.1f} s, {res.get('termination')}")
+    lines = [head]
+    for k in _KEYS:
+        if k in res and res[k] is not None:
+            lines.append(f"  {k:26s} {res[k]:.6g}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    """Entry point of ``neurodob evaluate``."""
+    import json
+
+    res = evaluate(args.road, args.controller, driver=args.driver, model=args.model, plant=args.plant,
+                   duration_s=args.duration, seed=args.seed)
+    print(json.dumps(res, indent=2, sort_keys=True) if args.json else format_metrics(res))
+    return 0
