@@ -1,0 +1,36 @@
+"""``neurodob reproduce``: the paper end to end (three cases, steering experiment, personalisation, report)."""
+from __future__ import annotations
+
+HELP = "reproduce the paper: collect, train, evaluate, steering experiment, personalisation; writes DIR/report.md"
+
+
+def configure(parser) -> None:
+    parser.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
+    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default 3; quick: 1)")
+    parser.add_argument("--quick", action="store_true", help="short runs and few epochs (a smoke test, minutes -> seconds)")
+    parser.add_argument("--plant", default="default", help="plant profile name or YAML file")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+
+
+def run(args) -> int:
+    from neurodob.config import check_range
+    from neurodob.plant_config import load_plant
+    from neurodob.reproduce import ReproduceConfig, reproduce
+
+    if args.seeds is not None:
+        check_range("--seeds", args.seeds, 1, 100)
+    if args.workers is not None:
+        check_range("--workers", args.workers, 1, 64)
+    load_plant(args.plant)  # fail before any work on a bad plant
+    kw = {"plant": args.plant, "workers": args.workers}
+    if args.quick:
+        cfg = ReproduceConfig.quick_config(seeds=args.seeds or 1, **kw)
+    else:
+        cfg = ReproduceConfig(seeds=args.seeds or 3, **kw)
+    m = reproduce(args.out, cfg)
+    print(f"wrote {args.out}/report.md and metrics.json in {m['wall_time_s']:.0f} s")
+    for case, cm in m["cases"].items():
+        lq = sum(cm["controllers"]["lqr"]["rmse_e_y_m"]) / len(m["seeds"])
+        nd = sum(cm["controllers"]["neurodob"]["rmse_e_y_m"]) / len(m["seeds"])
+        print(f"  {case}: e_y RMSE LQR {lq:.4f} m -> NeuroDOB {nd:.4f} m ({100 * (nd - lq) / lq:+.1f} %)")
+    return 0

@@ -1,0 +1,49 @@
+"""One way to run independent jobs on this machine's cores: a fork process pool, one thread per worker."""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from typing import Callable, Iterable, Sequence
+
+
+def init_worker() -> None:
+    """Keep each worker on one thread (torch and BLAS oversubscribe two cores badly otherwise)."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["MKL_NUM_THREADS"] = "1"
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+
+
+def default_workers() -> int:
+    return max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 8))
+
+
+def parallel_map(fn: Callable, jobs: Sequence, workers: int | None = None, desc: str | None = None,
+                 progress: bool = True) -> list:
+    """``[fn(job) for job in jobs]`` over a process pool (serial when ``workers == 1``), in order,
+    with a tqdm bar. ``fn`` must be a top-level (picklable) function."""
+    from tqdm.auto import tqdm
+
+    jobs = list(jobs)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    bar = tqdm(total=len(jobs), desc=desc, disable=None if progress else True, leave=False)
+    try:
+        if workers == 1 or len(jobs) <= 1:
+            out = []
+            for j in jobs:
+                out.append(fn(j))
+                bar.update()
+            return out
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        with ctx.Pool(min(workers, len(jobs)), initializer=init_worker) as pool:
+            out = []
+            for r in pool.imap(fn, jobs):
+                out.append(r)
+                bar.update()
+            return out
+    finally:
+        bar.close()
