@@ -1,0 +1,53 @@
+"""The main job end to end, in quick mode."""
+import json
+import math
+
+import pytest
+
+from neurodob.cli import main
+from neurodob.reproduce import CONTROLLERS
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    rc = main(["reproduce", "--quick", "--out", str(out)])
+    return rc, out
+
+
+def test_quick_reproduce_writes_report_and_metrics(quick_run):
+    rc, out = quick_run
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text())
+    report = (out / "report.md").read_text()
+    assert set(m["cases"]) == {"case1", "case2", "case3"}
+    assert m["cases"]["case1"]["train_road"] == "map1" and m["cases"]["case3"]["test_road"] == "map2"
+    for case, cm in m["cases"].items():
+        assert set(cm["controllers"]) == set(CONTROLLERS)
+        for name, r in cm["controllers"].items():
+            for key in ("rmse_e_y_m", "rmse_e_psi_rad"):
+                assert len(r[key]) == len(m["seeds"])
+                assert all(math.isfinite(v) and v >= 0 for v in r[key]), (case, name, key)
+    st = m["steering_experiment"]
+    assert math.isfinite(st["rmse_steer_lqr_rad"]) and math.isfinite(st["rmse_steer_neurodob_rad"])
+    p = m["personalisation"]
+    assert len(p["rmse_steer_rad"]) == len(p["drivers"]) >= 2
+    assert all(math.isfinite(v) for row in p["rmse_steer_rad"] for v in row)
+    assert m["wall_time_s"] > 0
+    for table in ("Tables I–IV", "Table V", "Personalisation", "Discussion"):
+        assert table in report
+    for fig in m["figures"]:
+        assert (out / fig).stat().st_size > 1000
+
+
+def test_quick_neurodob_beats_plain_lqr_on_its_training_road(quick_run):
+    _, out = quick_run
+    ct = json.loads((out / "metrics.json").read_text())["cases"]["case1"]["controllers"]
+    assert sum(ct["neurodob"]["rmse_e_y_m"]) < sum(ct["lqr"]["rmse_e_y_m"])
+    assert sum(ct["lqr-ff"]["rmse_e_y_m"]) < sum(ct["lqr"]["rmse_e_y_m"])
+
+
+def test_bad_seed_count_is_refused(tmp_path, capsys):
+    assert main(["reproduce", "--seeds", "0", "--out", str(tmp_path / "r")]) != 0
+    assert "--seeds" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
