@@ -79,6 +79,7 @@ class DisturbanceObserver:
 
     def update(self, obs) -> float:
         """Feed the current observation; return d_hat [rad] (0 on the first call after reset)."""
+        obs = obs.tolist()
         x1, x2, x3, x4 = obs[E_Y], obs[E_Y_DOT], obs[E_PSI], obs[E_PSI_DOT]
         prev = self._prev
         self._prev = (x1, x2, x3, x4, obs[SPEED] * obs[KAPPA])

@@ -236,6 +236,7 @@ class PreviewDriver(Controller):
         """Road-wheel angle [rad] the driver applies this period."""
         if self._road is None:
             raise ConfigError("a preview driver needs a road: call reset(road, seed) before step()")
+        obs = obs.tolist()  # python floats: numpy scalar arithmetic would double the cost
         s, x, y, v = obs[S], obs[X], obs[Y], obs[SPEED]
         vt = v if v > 0.1 else 0.1
         chi = obs[PSI] + math.atan2(obs[V_Y], vt)        # direction of travel of the CG

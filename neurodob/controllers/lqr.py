@@ -57,6 +57,7 @@ class LQRController(Controller):
 
     def step(self, obs) -> float:
         """-K x [rad]."""
+        obs = obs.tolist()  # python floats: ~4x faster than numpy scalar arithmetic
         return -(self._k1 * obs[E_Y] + self._k2 * obs[E_Y_DOT] + self._k3 * obs[E_PSI]
                  + self._k4 * obs[E_PSI_DOT])
 
@@ -76,6 +77,7 @@ class LQRFeedforwardController(LQRController):
 
     def step(self, obs) -> float:
         """-K x + delta_ff [rad]."""
+        obs = obs.tolist()
         v = obs[SPEED]
         return ((self._c0 + self._c2 * v * v) * obs[KAPPA]
                 - (self._k1 * obs[E_Y] + self._k2 * obs[E_Y_DOT] + self._k3 * obs[E_PSI]
