@@ -1,0 +1,89 @@
+"""The neurodob task suite: dm_control domains discovered like ``dm_control.suite``.
+
+>>> import tasks
+>>> env = tasks.load("lane_keeping", "map2", task_kwargs={"random": 0})
+>>> ts = env.reset()
+>>> ts = env.step([0.01])          # road-wheel angle [rad]
+
+Every module in this package that defines ``SUITE`` (a :class:`dm_control.utils.containers.TaggedTasks`)
+is a domain; its task factories take ``time_limit``, ``random``, ``environment_kwargs`` and their
+own keyword arguments (``plant=...``, ``preview_s=...``), passed through ``task_kwargs``.
+
+Importing this package sets ``MUJOCO_GL=egl`` unless the user set it, so ``physics.render`` works
+on headless machines.
+"""
+from __future__ import annotations
+
+import collections
+import importlib
+import inspect
+import os
+import pkgutil
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def _discover_domains() -> dict:
+    domains = {}
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        if hasattr(module, "SUITE"):
+            domains[info.name] = module
+    return domains
+
+
+_DOMAINS = _discover_domains()
+ALL_TASKS = tuple((d, t) for d, mod in sorted(_DOMAINS.items()) for t in mod.SUITE)
+TASKS_BY_DOMAIN = collections.OrderedDict(
+    (d, tuple(mod.SUITE)) for d, mod in sorted(_DOMAINS.items()))
+
+
+def _tagged(tag: str) -> tuple:
+    return tuple((d, t) for d, mod in sorted(_DOMAINS.items()) for t in mod.SUITE.tagged(tag))
+
+
+ALL_TAGS = tuple(sorted({tag for mod in _DOMAINS.values() for tag in mod.SUITE.tags()}))
+TASKS_BY_TAG = collections.OrderedDict((tag, _tagged(tag)) for tag in ALL_TAGS)
+PAPER = _tagged("paper")
+BENCHMARKING = _tagged("benchmarking")
+ROBUSTNESS = _tagged("robustness")
+SPEED = _tagged("speed")
+GENERALISATION = _tagged("generalisation")
+
+
+def _listing() -> str:
+    return "; ".join(f"{d}: {', '.join(ts)}" for d, ts in TASKS_BY_DOMAIN.items())
+
+
+def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
+         environment_kwargs: dict | None = None, visualize_reward: bool = False):
+    """The :class:`dm_control.rl.control.Environment` of ``task_name`` in ``domain_name``.
+
+    ``task_kwargs`` go to the task factory (e.g. ``{"random": 0, "time_limit": 5.0, "plant": "nominal"}``);
+    ``environment_kwargs`` to the Environment. Unknown names raise ``ValueError`` listing what exists.
+    """
+    if visualize_reward:
+        raise ValueError("visualize_reward is not supported by the neurodob tasks")
+    from neurodob.errors import InputError
+
+    if domain_name not in _DOMAINS:
+        raise InputError(f"unknown domain {domain_name!r}; domains and tasks: {_listing()}")
+    suite = _DOMAINS[domain_name].SUITE
+    if task_name not in suite:
+        raise InputError(f"unknown task {task_name!r} in domain {domain_name!r}; tasks: {', '.join(suite)}")
+    task_kwargs = dict(task_kwargs or {})
+    if environment_kwargs is not None:
+        task_kwargs["environment_kwargs"] = environment_kwargs
+    factory = suite[task_name]
+    params = inspect.signature(factory).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        unknown = sorted(set(task_kwargs) - set(params))
+        if unknown:
+            raise InputError(f"{domain_name}/{task_name}: unknown task_kwargs {unknown}; allowed: {sorted(params)}")
+    return factory(**task_kwargs)
+
+
+__all__ = ["load", "ALL_TASKS", "TASKS_BY_DOMAIN", "ALL_TAGS", "TASKS_BY_TAG", "PAPER", "BENCHMARKING",
+           "ROBUSTNESS", "SPEED", "GENERALISATION"]

@@ -1,0 +1,388 @@
+"""Lane keeping: the neurodob car follows a road's centreline at constant speed.
+
+A dm_control suite-style domain. The physics is a :class:`neurodob.plant.Plant` — the MuJoCo car of
+``assets/mjcf`` with the tyre model applied between ``mj_step1`` and ``mj_step2`` at every physics
+substep — wrapped, not copied: :class:`Physics` shares the Plant's ``MjModel``/``MjData`` and its
+:meth:`Physics.step` runs :meth:`Plant.step`, so a dm_control episode and a lean
+:func:`neurodob.rollout.rollout` integrate the same equations.
+
+Timing: control timestep 0.01 s, physics timestep 0.002 s (the ``default`` plant profile;
+5 substeps). Against 1 ms over a 100 s LQR run on map1 it moves e_y by at most 1.5 mm
+(RMS 0.5 mm, under 1 % of the e_y RMS), e_psi by 0.27 mrad, yaw rate by 1 mrad/s, and it is
+1.6x faster.
+
+Action: the commanded road-wheel angle [rad], shape (1,), bounded by the steering actuator's range
+(``steering.max_angle_rad``). A non-finite action raises :class:`neurodob.errors.InputError`; a finite
+action outside the bounds is clipped to them (as the steering actuator would saturate).
+
+Observations (an ``OrderedDict`` of float64 arrays of shape (1,)): ``e_y`` [m], ``e_y_dot`` [m/s],
+``e_psi`` [rad], ``e_psi_dot`` [rad/s], ``speed`` [m/s], ``yaw_rate`` [rad/s], ``curvature`` [1/m],
+``curvature_preview`` [1/m] (``preview_s`` ahead at the set speed), ``steer_applied`` [rad]. The full
+:mod:`neurodob.signals` vector every neurodob controller takes is ``physics.signals()``.
+
+Reward, in [0, 1]: ``exp(-ln(10) * ((e_y / 0.5 m)^2 + (e_psi / 0.1 rad)^2))`` — 1 on the centreline,
+0.1 at 0.5 m or 0.1 rad (the LQR's Bryson scales); a Gaussian ``rewards.tolerance`` in closed form.
+
+Termination: discount 0 when the car leaves its lane, i.e. when its body crosses a lane line:
+``|e_y| > lane_width / 2 - car half width`` (half width = the widest car geom's lateral extent,
+0.85 m for the shipped car: 0.9 m on a 3.5 m lane); discount 0 when the physics diverges
+(``physics.termination_reason`` says why; observations keep their last finite values); discount 1
+at the end of the road. The time limit is the road's length over the set speed.
+"""
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+from dm_control import mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers
+from dm_env import specs
+
+from neurodob import signals as S
+from neurodob.errors import InputError
+from neurodob.plant import Plant, PlantDivergence
+from neurodob.plant_config import KMH, PlantConfig, load_plant
+from neurodob.road import Road, RoadGeneratorParams, RoadSpec, generate_road, load_road
+
+_CONTROL_TIMESTEP = 0.01          # [s]; the plant's simulation.control_timestep_s must agree
+_DEFAULT_PREVIEW_S = 1.0          # curvature preview ahead of the car [s of travel]
+_REWARD_E_Y_M = 0.5               # reward 0.1 at this lateral error [m]
+_REWARD_E_PSI_RAD = 0.1           # and at this heading error [rad]
+_LN10 = math.log(10.0)
+LOW_FRICTION_MU = 0.4
+CROSSWIND = {"wind.gust_force_n": 1500.0, "wind.gust_duration_s": 2.0, "wind.gust_interval_s": 8.0}
+RANDOM_ROAD = RoadGeneratorParams(length_m=1400.0, name="random_road")
+OBS_KEYS = ("e_y", "e_y_dot", "e_psi", "e_psi_dot", "speed", "yaw_rate", "curvature",
+            "curvature_preview", "steer_applied")
+_OBS_INDEX = (S.E_Y, S.E_Y_DOT, S.E_PSI, S.E_PSI_DOT, S.SPEED, S.YAW_RATE, S.KAPPA, S.KAPPA_PREVIEW,
+              S.STEER_APPLIED)
+_OBS_TAKE = np.array(_OBS_INDEX)
+_N_KEYS = len(OBS_KEYS)
+
+SUITE = containers.TaggedTasks()
+
+
+def _plant_cfg(plant, speed_kmh: float | None = None, **overrides) -> PlantConfig:
+    cfg = load_plant(plant)
+    if speed_kmh is not None:
+        overrides["speed.speed_mps"] = speed_kmh * KMH
+    cfg = cfg.replace(**overrides) if overrides else cfg
+    if abs(cfg.simulation.control_timestep_s - _CONTROL_TIMESTEP) > 1e-12:
+        raise InputError(f"plant {cfg.name!r}: simulation.control_timestep_s = "
+                         f"{cfg.simulation.control_timestep_s:g}; the lane_keeping tasks need {_CONTROL_TIMESTEP:g} s")
+    return cfg
+
+
+def _make_env(road, cfg: PlantConfig, time_limit, random, environment_kwargs, road_params=None,
+              **task_kwargs) -> control.Environment:
+    """Plant on ``road`` (or on a first road drawn from ``road_params``), task, environment."""
+    if road_params is not None:
+        road = generate_road(road_params, 0)   # placeholder until the first episode draws its own
+    physics = Physics.from_plant(Plant(cfg, load_road(road)))
+    task = LaneKeeping(road_params=road_params, random=random, **task_kwargs)
+    if time_limit is None:
+        time_limit = physics.plant.road.length_m / cfg.speed.speed_mps
+    environment_kwargs = environment_kwargs or {}
+    return control.Environment(physics, task, time_limit=time_limit, control_timestep=_CONTROL_TIMESTEP,
+                               **environment_kwargs)
+
+
+# ---------------------------------------------------------------------------------------- tasks
+@SUITE.add("paper", "benchmarking")
+def map1(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
+    """The paper's training road (curvature up to 0.028 1/m) at the plant's speed (50 km/h)."""
+    return _make_env("map1", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
+
+
+@SUITE.add("paper", "benchmarking")
+def map2(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
+    """The paper's unseen test road (|curvature| 0.004-0.008 1/m)."""
+    return _make_env("map2", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
+
+
+@SUITE.add("paper", "benchmarking")
+def map3(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
+    """The paper's third road."""
+    return _make_env("map3", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
+
+
+@SUITE.add("generalisation")
+def random_road(time_limit=None, random=None, environment_kwargs=None, plant="default",
+                road_params: RoadGeneratorParams = RANDOM_ROAD, **task_kwargs):
+    """A new seeded road each episode (drawn from ``road_params``); the car, and so the specs, fixed."""
+    return _make_env(None, _plant_cfg(plant), time_limit, random, environment_kwargs,
+                     road_params=road_params, **task_kwargs)
+
+
+@SUITE.add("robustness", "benchmarking")
+def low_friction(time_limit=None, random=None, environment_kwargs=None, plant="default",
+                 friction: float = LOW_FRICTION_MU, **task_kwargs):
+    """map2 on a low-grip surface: road friction mu = 0.4 (the surface mu the tyres see)."""
+    import dataclasses
+
+    spec = load_road("map2").spec
+    spec = dataclasses.replace(spec, name=f"map2_mu{friction:g}", friction=friction,
+                               segments=tuple(dataclasses.replace(s, friction=None) for s in spec.segments))
+    return _make_env(spec, _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
+
+
+@SUITE.add("robustness", "benchmarking")
+def crosswind(time_limit=None, random=None, environment_kwargs=None, plant="default",
+              gust_force_n: float = CROSSWIND["wind.gust_force_n"], **task_kwargs):
+    """map2 with seeded lateral gusts: 1-cos pulses of 1500 N peak, 2 s long, every 8 s on average."""
+    cfg = _plant_cfg(plant, **{**CROSSWIND, "wind.gust_force_n": gust_force_n})
+    return _make_env("map2", cfg, time_limit, random, environment_kwargs, **task_kwargs)
+
+
+def _speed_task(kmh: float):
+    def factory(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
+        return _make_env("map2", _plant_cfg(plant, speed_kmh=kmh), time_limit, random, environment_kwargs,
+                         **task_kwargs)
+    factory.__name__ = factory.__qualname__ = f"map2_{kmh:g}kmh"
+    factory.__doc__ = f"map2 at {kmh:g} km/h."
+    return factory
+
+
+for _kmh in (30.0, 50.0, 80.0):
+    SUITE.add("speed")(_speed_task(_kmh))
+del _kmh
+
+
+# -------------------------------------------------------------------------------------- physics
+class Physics(mujoco.Physics):
+    """dm_control physics around a :class:`neurodob.plant.Plant` (same ``MjModel`` and ``MjData``).
+
+    Build it with :meth:`from_plant`. :meth:`step` advances whole control periods with the Plant's
+    own loop (steering actuator model, speed hold, wind, tyre forces between ``mj_step1`` and
+    ``mj_step2`` at every substep) and then projects the car onto the road once; the accessors
+    read that projection, so they cost nothing.
+    """
+
+    @classmethod
+    def from_plant(cls, plant: Plant) -> "Physics":
+        physics = cls(wrapper.MjData(plant.data))
+        physics._adopt(plant)
+        return physics
+
+    def _adopt(self, plant: Plant) -> None:
+        if plant.road is None:
+            raise InputError("lane_keeping Physics needs a Plant on a road")
+        self.plant = plant
+        self._signals = np.zeros(S.N_OBS)
+        self._scratch = np.zeros(S.N_OBS)
+        self._steer_cmd = 0.0
+        self._preview_m = _DEFAULT_PREVIEW_S * plant.cfg.speed.speed_mps
+        self.termination_reason: str | None = None
+
+    def copy(self, share_model=False):  # noqa: D102 - the Plant's controller state is not in MjData
+        raise NotImplementedError("lane_keeping Physics cannot be copied: the Plant holds state outside MjData")
+
+    # -- episode
+    def reload_road(self, road) -> None:
+        """Rebuild the plant (same configuration) on another road, and the model with its visuals."""
+        plant = Plant(self.plant.cfg, load_road(road))
+        preview_s = self._preview_m / self.plant.cfg.speed.speed_mps
+        self._reload_from_data(wrapper.MjData(plant.data))
+        self._adopt(plant)
+        self._preview_m = preview_s * plant.cfg.speed.speed_mps
+
+    def reset_episode(self, seed, e_y0_m: float = 0.0, e_psi0_rad: float = 0.0, preview_s: float | None = None):
+        """Car at the road start (offset ``e_y0_m``, heading error ``e_psi0_rad``) at speed; gusts seeded."""
+        if preview_s is not None:
+            self._preview_m = preview_s * self.plant.cfg.speed.speed_mps
+        self.plant.reset(seed=seed, e_y0_m=e_y0_m, e_psi0_rad=e_psi0_rad)
+        self._steer_cmd = 0.0
+        self.termination_reason = None
+        self.plant.observation(self._signals, self._preview_m)
+
+    def set_steering(self, steer_rad: float) -> None:
+        """Commanded road-wheel angle [rad] for the next :meth:`step` (validated by the Task)."""
+        self._steer_cmd = steer_rad
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps: a whole number of control periods of the Plant."""
+        plant = self.plant
+        n, rem = divmod(nstep, plant.n_substeps)
+        if rem or n < 1:
+            raise ValueError(f"lane_keeping physics steps whole control periods of {plant.n_substeps} "
+                             f"physics steps; got nstep={nstep}")
+        if self.termination_reason is not None:
+            return
+        try:
+            for _ in range(n):
+                plant.step(self._steer_cmd)
+        except PlantDivergence as exc:
+            self.termination_reason = f"diverged: {exc}"
+            return
+        new = self._scratch
+        plant.observation(new, self._preview_m)
+        if not np.isfinite(new).all():  # keep the last finite signals; the reason says what happened
+            self.termination_reason = f"diverged: non-finite observation at t = {plant.time_s:.2f} s"
+            return
+        self._signals, self._scratch = new, self._signals
+
+    # -- named accessors (values after the last step)
+    def signals(self) -> np.ndarray:
+        """The full :mod:`neurodob.signals` vector (a copy): what neurodob controllers take."""
+        return self._signals.copy()
+
+    def lateral_error(self) -> float:
+        """e_y: lateral offset of the CG from the lane centre, left positive [m]."""
+        return float(self._signals[S.E_Y])
+
+    def lateral_error_rate(self) -> float:
+        return float(self._signals[S.E_Y_DOT])
+
+    def heading_error(self) -> float:
+        """e_psi = psi - psi_road(s) [rad]."""
+        return float(self._signals[S.E_PSI])
+
+    def heading_error_rate(self) -> float:
+        return float(self._signals[S.E_PSI_DOT])
+
+    def speed(self) -> float:
+        """Longitudinal speed V_x [m/s]."""
+        return float(self._signals[S.SPEED])
+
+    def yaw_rate(self) -> float:
+        """r [rad/s]."""
+        return float(self._signals[S.YAW_RATE])
+
+    def curvature(self) -> float:
+        """Road curvature at the car [1/m]."""
+        return float(self._signals[S.KAPPA])
+
+    def curvature_preview(self) -> float:
+        return float(self._signals[S.KAPPA_PREVIEW])
+
+    def steer_applied(self) -> float:
+        """Mean applied road-wheel angle of the front wheels [rad]."""
+        return float(self._signals[S.STEER_APPLIED])
+
+    def arc_length(self) -> float:
+        """Distance along the road [m]."""
+        return float(self._signals[S.S])
+
+    def tyre_forces(self) -> np.ndarray:
+        """(4, 3) wheel-frame [Fx, Fy, Fz] of FL, FR, RL, RR [N]."""
+        return self.plant.tyre_forces_n()
+
+    def slip_angles(self) -> np.ndarray:
+        """Effective slip angles of FL, FR, RL, RR [rad]."""
+        return self.plant.slip_angles_rad()
+
+    def normal_loads(self) -> np.ndarray:
+        return self.plant.normal_loads_n()
+
+    def road(self) -> Road:
+        return self.plant.road
+
+    def lane_limit_m(self) -> float:
+        """|e_y| beyond which the car's body crosses a lane line [m]."""
+        return 0.5 * self.plant.road.lane_width_m - car_half_width_m(self.model)
+
+
+def car_half_width_m(model) -> float:
+    """Half width of the car's visible body [m]: the largest lateral extent of its visual geoms
+    (group 2; the collision spheres are proxies) from the chassis centreline, car straight.
+    0.85 m for the shipped car (the body box)."""
+    import mujoco as mj
+
+    raw = model.ptr if hasattr(model, "ptr") else model
+    d = mj.MjData(raw)
+    mj.mj_kinematics(raw, d)
+    y_c = d.xpos[raw.body("chassis").id, 1]
+    half = 0.0
+    for g in range(raw.ngeom):
+        if raw.geom_bodyid[g] == 0 or raw.geom_group[g] != 2:
+            continue
+        rot = d.geom_xmat[g].reshape(3, 3)
+        centre = d.geom_xpos[g] + rot @ raw.geom_aabb[g, :3]
+        ext = np.abs(rot[1]) @ raw.geom_aabb[g, 3:]
+        half = max(half, abs(centre[1] - y_c) + ext)
+    return float(half)
+
+
+# ----------------------------------------------------------------------------------------- task
+class LaneKeeping(base.Task):
+    """Follow the centreline.
+
+    Parameters
+    ----------
+    road_params : a :class:`RoadGeneratorParams` to draw a new road every episode, or None.
+    preview_s : curvature preview horizon [s of travel at the set speed].
+    initial_offset_m, initial_heading_rad : amplitude of a uniform random initial e_y [m] and e_psi [rad].
+    random : seed or ``numpy.random.RandomState`` for the episode draws (gust seed, initial state, road).
+    """
+
+    def __init__(self, road_params: RoadGeneratorParams | None = None, preview_s: float = _DEFAULT_PREVIEW_S,
+                 initial_offset_m: float = 0.0, initial_heading_rad: float = 0.0, random=None):
+        if not (preview_s >= 0.0 and math.isfinite(preview_s)):
+            raise InputError(f"preview_s = {preview_s!r}: must be >= 0")
+        if not (initial_offset_m >= 0.0 and initial_heading_rad >= 0.0):
+            raise InputError("initial_offset_m and initial_heading_rad are amplitudes: must be >= 0")
+        self._road_params = road_params
+        self._preview_s = preview_s
+        self._offset = initial_offset_m
+        self._heading = initial_heading_rad
+        self._lane_limit_m = math.inf
+        super().__init__(random=random)
+
+    def initialize_episode(self, physics: Physics) -> None:
+        rng = self.random
+        seed = int(rng.randint(2**31 - 1))
+        if self._road_params is not None:
+            physics.reload_road(generate_road(self._road_params, int(rng.randint(2**31 - 1))))
+        e_y0 = rng.uniform(-self._offset, self._offset) if self._offset else 0.0
+        e_psi0 = rng.uniform(-self._heading, self._heading) if self._heading else 0.0
+        physics.reset_episode(seed, e_y0, e_psi0, self._preview_s)
+        self._lane_limit_m = physics.lane_limit_m()
+
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        lim = physics.plant.cfg.steering.max_angle_rad
+        return specs.BoundedArray((1,), np.float64, np.full(1, -lim), np.full(1, lim), name="steer_rad")
+
+    def before_step(self, action, physics: Physics) -> None:
+        a = np.asarray(action, dtype=np.float64)
+        if a.size != 1:
+            raise InputError(f"action must hold one road-wheel angle [rad]; got shape {a.shape}")
+        u = float(a.reshape(-1)[0])
+        if not math.isfinite(u):
+            raise InputError(f"action (road-wheel angle) must be finite, got {u!r}")
+        lim = physics.plant._max_steer
+        physics.set_steering(lim if u > lim else (-lim if u < -lim else u))  # documented clip
+
+    def observation_spec(self, physics: Physics):
+        return collections.OrderedDict((k, specs.Array((1,), np.float64, name=k)) for k in OBS_KEYS)
+
+    def get_observation(self, physics: Physics):
+        vals = physics._signals.take(_OBS_TAKE)   # one fresh array per step, nine (1,) views into it
+        return collections.OrderedDict(zip(OBS_KEYS, (vals[i:i + 1] for i in range(_N_KEYS))))
+
+    def get_reward(self, physics: Physics) -> float:
+        if physics.termination_reason is not None and physics.termination_reason.startswith("diverged"):
+            return 0.0
+        sig = physics._signals
+        ey = sig[S.E_Y] / _REWARD_E_Y_M
+        ep = sig[S.E_PSI] / _REWARD_E_PSI_RAD
+        return math.exp(-_LN10 * (ey * ey + ep * ep))
+
+    def get_termination(self, physics: Physics):
+        reason = physics.termination_reason
+        if reason is not None:
+            return 0.0
+        if abs(physics._signals[S.E_Y]) > self._lane_limit_m:
+            physics.termination_reason = "left_lane"
+            return 0.0
+        if physics.plant.road_done:
+            physics.termination_reason = "end_of_road"
+            return 1.0
+        return None
+
+
+__all__ = ["SUITE", "Physics", "LaneKeeping", "OBS_KEYS", "car_half_width_m", "LOW_FRICTION_MU", "CROSSWIND",
+           "RANDOM_ROAD"]
