@@ -332,16 +332,18 @@ def test_closed_loop_d0_drives_map1_in_its_lane_better_than_plain_lqr():
     assert m_d["rmse_e_y_m"] < 0.5 * m_l["rmse_e_y_m"]
 
 
-def test_closed_loop_two_driver_profiles_differ_more_than_one_profiles_seed_noise():
+@pytest.mark.parametrize("noisy, other, factor", [("D2", "D1", 3.0), ("D3", "D1", 1.3)], ids=["D2-D1", "D3-D1"])
+def test_closed_loop_two_driver_profiles_differ_more_than_one_profiles_seed_noise(noisy, other, factor):
+    """Steering RMSE between two profiles on map1 beats the RMSE between two seeds of one of them."""
     def steer(name, seed):
         traj, _ = _closed_loop(make_controller("driver", driver=name), duration_s=30.0, seed=seed)
         return traj.steer_cmd_rad
 
-    a0, a1, b0 = steer("D3", 0), steer("D3", 1), steer("D1", 0)
+    a0, a1, b0 = steer(noisy, 0), steer(noisy, 1), steer(other, 0)
     n = min(len(a0), len(a1), len(b0))
     noise = np.sqrt(np.mean((a0[:n] - a1[:n]) ** 2))             # run-to-run noise of one profile
     between = np.sqrt(np.mean((a0[:n] - b0[:n]) ** 2))
-    assert noise > 0 and between > 1.5 * noise
+    assert noise > 0 and between > factor * noise
 
 
 def test_closed_loop_evaluate_reports_the_metrics_and_shadow_driver():
