@@ -1,0 +1,70 @@
+"""``neurodob render``: the same road driven by 2-3 controllers, rendered headless to one MP4.
+
+Each controller runs on its own copy of the plant with the same seed (lean runner, no rendering in
+the loop); the logged poses are then rendered offscreen (EGL unless ``MUJOCO_GL`` says otherwise)
+either side by side (``--layout side``: one tile per controller, the video is N tiles wide) or as
+ghost cars in one view (``--layout ghost``: the first controller's car opaque and followed by the
+camera, the others translucent). Every tile or car is labelled with its controller and live e_y.
+"""
+from __future__ import annotations
+
+HELP = "render 2-3 controllers on the same road to an MP4 (side by side or as ghost cars), headless"
+
+
+def configure(parser) -> None:
+    """Add the command's arguments to ``parser``."""
+    parser.add_argument("--road", required=True, metavar="ROAD", help="built-in road name (map1, ...) or road YAML file")
+    parser.add_argument("--controllers", required=True, metavar="A,B[,C]",
+                        help="comma-separated controller names (lqr, lqr-ff, dob, lqr-ff-dob, driver, neurodob)")
+    parser.add_argument("--out", required=True, metavar="FILE.mp4", help="output video (written atomically)")
+    parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated and shown time [s] (default 20)")
+    parser.add_argument("--camera", choices=("chase", "top"), default="chase", help="camera (default chase)")
+    parser.add_argument("--layout", choices=("side", "ghost"), default="side", help="tiles or ghost cars (default side)")
+    parser.add_argument("--plant", default="default", metavar="P", help="plant profile or YAML file (default: default)")
+    parser.add_argument("--driver", default=None, metavar="D", help="driver profile for the 'driver' controller (default D0)")
+    parser.add_argument("--model", default=None, metavar="FILE", help="NeuroDOB checkpoint (for 'neurodob')")
+    parser.add_argument("--fps", type=float, default=30.0, metavar="N", help="video frame rate (default 30)")
+    parser.add_argument("--width", type=int, default=640, metavar="PX", help="tile width [px] (default 640, made even)")
+    parser.add_argument("--height", type=int, default=480, metavar="PX", help="tile height [px] (default 480, made even)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of plant and controller noise")
+
+
+def run(args) -> int:
+    """Run the controllers, render, print a one-line summary."""
+    from neurodob.config import check_range
+    from neurodob.errors import InputError
+
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    if not 1 <= len(names) <= 3:
+        raise InputError(f"--controllers {args.controllers!r}: give 1 to 3 comma-separated names")
+    check_range("--duration", args.duration, 0.0, 3600.0, lo_open=True)
+    check_range("--fps", args.fps, 1.0, 120.0)
+    check_range("--width", args.width, 16, 3840)
+    check_range("--height", args.height, 16, 2160)
+    if not str(args.out).lower().endswith(".mp4"):
+        raise InputError(f"--out {args.out}: the video file must end in .mp4")
+
+    from neurodob import render  # sets MUJOCO_GL=egl unless set, before any rendering import
+    from neurodob.controllers import make_controller
+    from neurodob.plant import Plant
+    from neurodob.plant_config import load_plant
+    from neurodob.road import load_road
+    from neurodob.rollout import rollout, trajectory_metrics
+
+    cfg = load_plant(args.plant)
+    road = load_road(args.road)
+    plant = Plant(cfg, road)
+    trajs, labels = [], []
+    for name in names:
+        ctrl = make_controller(name, plant=cfg, driver=args.driver, model=args.model)
+        tr = rollout(ctrl, plant=plant, duration_s=args.duration, seed=args.seed)
+        m = trajectory_metrics(tr)
+        print(f"{name:12s} rmse_e_y {m['rmse_e_y_m']:.4f} m  max_e_y {m['max_abs_e_y_m']:.4f} m  "
+              f"({tr.info['termination']})")
+        trajs.append(tr)
+        labels.append(name)
+    out = render.render_comparison(trajs, labels, cfg, road, args.out, camera=args.camera, width=args.width,
+                                   height=args.height, fps=args.fps, layout=args.layout, duration_s=args.duration)
+    print(f"wrote {out['path']}: {out['frames']} frames {out['width']}x{out['height']} at {args.fps:g} fps "
+          f"({out['render_fps']:.0f} views/s rendering, {out['wall_s']:.1f} s total)")
+    return 0
