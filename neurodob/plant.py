@@ -154,6 +154,7 @@ class Plant:
         self._varying_mu = road is not None and len(set(road.friction_at(road.segment_start_m).tolist())) > 1
         self.model = build_model(self.cfg, road)
         self.data = mujoco.MjData(self.model)
+        self._bind_views()
         tyre.warm_up()
         m = self.model
         c = self.cfg
@@ -197,6 +198,15 @@ class Plant:
         self._speed_ref = c.speed.speed_mps
         self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
         self.reset(seed)
+
+    def _bind_views(self) -> None:
+        """Cache numpy views into ``self.data`` (each ``data.<array>`` access builds a new view, ~0.1-0.5 us;
+        the hot loop makes a dozen per control step). MjData never reallocates, so the views stay valid."""
+        d = self.data
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._xfrc, self._sensordata, self._site_xmat = d.xfrc_applied, d.sensordata, d.site_xmat
+        self._chassis_xmat = d.xmat[self.model.body("chassis").id]
+        self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live view of the warning counter
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed=None, s0_m: float = 0.0, e_y0_m: float = 0.0, e_psi0_rad: float = 0.0) -> None:
@@ -283,10 +293,11 @@ class Plant:
         du = step if du > step else (-step if du < -step else du)
         self._steer_target += self._lag_k * du
         d, m = self.data, self.model
-        d.ctrl[0] = d.ctrl[1] = self._steer_target
+        ctrl = self._ctrl
+        ctrl[0] = ctrl[1] = self._steer_target
         # longitudinal: PI speed hold on the front (driven) wheels plus rolling resistance
-        qv = d.qvel
-        qp = d.qpos
+        qv = self._qvel
+        qp = self._qpos
         cpsi, spsi = self._cos_sin_yaw(qp)
         vx = qv[0] * cpsi + qv[1] * spsi
         err = self._speed_ref - vx
@@ -302,25 +313,25 @@ class Plant:
         fx[3] = -rr * fz[3]
         # crosswind on the chassis, lateral in the body frame
         fw = self.wind_force_at(self.time_s) if self._gusts or self.cfg.wind.steady_force_n else 0.0
-        xf = d.xfrc_applied
+        xf = self._xfrc
         xf[self._chassis_id, 0] = -spsi * fw
         xf[self._chassis_id, 1] = cpsi * fw
         self._wind_force_n = fw
-        sd, sx, prm, idx, st = d.sensordata, d.site_xmat, self._tyre_prm, self._tyre_idx, self._tyre_state
+        sd, sx, prm, idx, st = self._sensordata, self._site_xmat, self._tyre_prm, self._tyre_idx, self._tyre_state
         step1, step2, tyre_step = mujoco.mj_step1, mujoco.mj_step2, tyre.tyre_step
         for _ in range(self.n_substeps):
             step1(m, d)
             tyre_step(sd, sx, xf, prm, idx, st)
             step2(m, d)
         self.time_s += self.control_timestep_s
-        if not math.isfinite(d.qpos[0] + d.qpos[1] + d.qvel[0] + d.qvel[5]) or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        if not math.isfinite(qp[0] + qp[1] + qv[0] + qv[5]) or self._badqacc.number:
             raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")
         if self._varying_mu:
             self._update_friction()
 
     @staticmethod
     def _cos_sin_yaw(qp) -> tuple[float, float]:
-        w, x, y, z = qp[3], qp[4], qp[5], qp[6]
+        w, x, y, z = qp[3:7].tolist()  # python floats: same IEEE arithmetic, faster than numpy scalars
         c = 1.0 - 2.0 * (y * y + z * z)
         s = 2.0 * (w * z + x * y)
         n = math.hypot(c, s)
@@ -329,22 +340,21 @@ class Plant:
     # ------------------------------------------------------------------ accessors
     def pose(self) -> tuple[float, float, float]:
         """World (x [m], y [m], yaw [rad]) of the chassis frame (the CG)."""
-        qp = self.data.qpos
+        qp = self._qpos
         c, s = self._cos_sin_yaw(qp)
         return float(qp[0]), float(qp[1]), math.atan2(s, c)
 
     def body_velocity(self) -> tuple[float, float, float]:
         """(v_x [m/s], v_y [m/s], r [rad/s]) in the horizontal body frame."""
-        qv = self.data.qvel
-        c, s = self._cos_sin_yaw(self.data.qpos)
-        return (qv[0] * c + qv[1] * s, -qv[0] * s + qv[1] * c, self._yaw_rate())
+        v0, v1 = self._qvel[0:2].tolist()
+        c, s = self._cos_sin_yaw(self._qpos)
+        return (v0 * c + v1 * s, -v0 * s + v1 * c, self._yaw_rate())
 
     def _yaw_rate(self) -> float:
         # free-joint angular velocity is in the body frame; project it on world z
-        d = self.data
-        xm = d.xmat[self._chassis_id]
-        qv = d.qvel
-        return xm[6] * qv[3] + xm[7] * qv[4] + xm[8] * qv[5]
+        x6, x7, x8 = self._chassis_xmat[6:9].tolist()
+        w0, w1, w2 = self._qvel[3:6].tolist()
+        return x6 * w0 + x7 * w1 + x8 * w2
 
     def speed_mps(self) -> float:
         return self.body_velocity()[0]
@@ -354,7 +364,7 @@ class Plant:
 
     def steer_applied_rad(self) -> float:
         """Mean road-wheel angle of the two front wheels [rad]."""
-        q = self.data.qpos
+        q = self._qpos
         return 0.5 * (q[self._steer_qadr[0]] + q[self._steer_qadr[1]])
 
     def tyre_forces_n(self) -> np.ndarray:
@@ -379,25 +389,33 @@ class Plant:
         """The signals vector (:mod:`neurodob.signals`); road terms are 0 without a road."""
         if out is None:
             out = np.zeros(S.N_OBS)
-        x, y, psi = self.pose()
-        vx, vy, r = self.body_velocity()
+        # pose and body velocity from one quaternion evaluation (same arithmetic as pose()/body_velocity())
+        qp = self._qpos
+        c, s_ = self._cos_sin_yaw(qp)
+        x, y = qp[0:2].tolist()
+        psi = math.atan2(s_, c)
+        v0, v1 = self._qvel[0:2].tolist()
+        vx = v0 * c + v1 * s_
+        vy = -v0 * s_ + v1 * c
+        r = self._yaw_rate()
         out[S.SPEED] = vx
         out[S.YAW_RATE] = r
-        out[S.STEER_APPLIED] = self.steer_applied_rad()
+        out[S.STEER_APPLIED] = 0.5 * (qp[self._steer_qadr[0]] + qp[self._steer_qadr[1]])
         out[S.X] = x
         out[S.Y] = y
         out[S.PSI] = psi
         out[S.V_Y] = vy
         out[S.TIME] = self.time_s
-        if self.tracker is not None:
-            s, e_y, e_y_dot, e_psi, e_psi_dot, kappa = self.tracker.update(x, y, psi, vx, vy, r)
+        tracker = self.tracker
+        if tracker is not None:
+            s, e_y, e_y_dot, e_psi, e_psi_dot, kappa = tracker.update(x, y, psi, vx, vy, r)
             out[S.S] = s
             out[S.E_Y] = e_y
             out[S.E_Y_DOT] = e_y_dot
             out[S.E_PSI] = e_psi
             out[S.E_PSI_DOT] = e_psi_dot
             out[S.KAPPA] = kappa
-            out[S.KAPPA_PREVIEW] = self.tracker.curvature_ahead(preview_m)
+            out[S.KAPPA_PREVIEW] = tracker.curvature_ahead(preview_m)
         return out
 
     @property
