@@ -6,8 +6,10 @@
    and the baselines the paper leaves out: LQR+FF, LQR+DOB, LQR+FF+DOB;
 4. the steering experiment on the shipped highway log (the paper's Kia Niro table): NeuroDOB
    trained on the first 60 % of the log, steering RMSE against the logged driver on the last 40 %;
-5. personalisation: one NeuroDOB per shipped driver profile (trained on map1), each driven closed
-   loop on map2 with every driver in shadow: a matrix of steering RMSE of model i against driver j;
+5. personalisation: one NeuroDOB per shipped driver profile (trained on that driver's map1 drive);
+   each driver also drives map2 (held out), and every model i replays every driver j's map2 log open
+   loop: a matrix of steering RMSE of model i against driver j on driver j's own states (the paper's
+   steering-experiment measure), whose diagonal should be the smallest in each column;
 6. ``report.md``, ``metrics.json``, PNG figures and an MP4 of LQR against NeuroDOB on map1.
 
 Seeds: seed k trains the networks with seed k and runs the closed loops with seed k (gusts,
@@ -130,11 +132,19 @@ def _eval_job(job: dict) -> dict:
     out = {k: v for k, v in job.items() if k not in ("shadow_drivers",)}
     out["metrics"] = trajectory_metrics(traj)
     if job.get("keep"):
-        from neurodob import signals as S
-        out["series"] = {"time_s": traj.time_s, "e_y": traj.e_y_m, "e_psi": traj.e_psi_rad,
-                         "steer": traj.steer_cmd_rad, "kappa": traj.obs[:, S.KAPPA]}
-        out["qpos"] = traj.qpos
+        out["trajectory"] = traj
     return out
+
+
+def _personal_job(job: dict) -> list[float]:
+    """Steering RMSE [rad] of one model against each driver's held-out log (open loop)."""
+    from neurodob.learning.dataset import load_dataset
+    from neurodob.learning.logs import replay
+    from neurodob.learning.runtime import NeuroDOBController
+    from neurodob.plant_config import load_plant
+
+    ctrl = NeuroDOBController.from_checkpoint(job["model"], load_plant(job["plant"]))
+    return [replay(load_dataset(p), ctrl)["rmse_steer_neurodob_rad"] for p in job["logs"]]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -167,12 +177,13 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
         collect_jobs[(road, c.driver)] = road
     for d in c.drivers:
         collect_jobs.setdefault((c.personal_train_road, d), c.personal_train_road)
+        collect_jobs.setdefault((c.personal_test_road, d), c.personal_test_road)
     jobs = [{"road": r, "driver": d, "plant": c.plant, "duration_s": c.collect_duration_s, "seed": c.base_seed,
              "out": str(out / "data" / f"{r}_{d}.npz")} for (r, d) in collect_jobs]
     paths = dict(zip(collect_jobs, parallel_map(_collect_job, jobs, W, "collect", progress)))
     from neurodob.learning.logs import import_log
     from neurodob.collect import EXAMPLE_LOG
-    from neurodob.learning.dataset import save_dataset
+    from neurodob.learning.dataset import load_dataset, save_dataset
     log_ds = import_log(EXAMPLE_LOG, plant=c.plant)
     if c.log_duration_s is not None:
         keep = log_ds["time_s"] <= log_ds["time_s"][0] + c.log_duration_s
@@ -217,13 +228,12 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     steering = steering_experiment(log_path, models[("log",)]["path"], c.plant, c.log_train_fraction)
     stages.update()
 
-    # 5. personalisation: model i driving the test road, every driver j in shadow
-    pjobs = [{"case": "personal", "road": c.personal_test_road, "controller": "neurodob", "plant": c.plant,
-              "driver": c.driver, "seed": c.base_seed, "duration_s": c.eval_duration_s,
-              "model": personal_models[d]["path"], "shadow_drivers": tuple(c.drivers), "keep": False}
-             for d in c.drivers]
-    prs = parallel_map(_eval_job, pjobs, W, "personalise", progress)
-    matrix = [[r["metrics"][f"rmse_steer_vs_{dj}_rad"] for dj in c.drivers] for r in prs]
+    # 5. personalisation: model i replayed on driver j's held-out drive of the test road
+    logs = [paths[(c.personal_test_road, d)] for d in c.drivers]
+    pjobs = [{"model": personal_models[d]["path"], "plant": c.plant, "logs": logs} for d in c.drivers]
+    matrix = parallel_map(_personal_job, pjobs, W, "personalise", progress)
+    lqr_row = [float(np.sqrt(np.mean((load_dataset(p)["delta_lqr"] - load_dataset(p)["delta_d"]) ** 2)))
+               for p in logs]
     stages.update()
 
     # 6. metrics, figures, video, report
@@ -239,14 +249,15 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
                            "rmse_steer_rad": [r["metrics"]["rmse_steer_rad"] for r in rows],
                            "rmse_steer_vs_driver_rad": [r["metrics"][f"rmse_steer_vs_{c.driver}_rad"] for r in rows],
                            "termination": [r["metrics"]["termination"] for r in rows]}
-            kept = [r for r in rows if r.get("series") is not None]
+            kept = [r for r in rows if r.get("trajectory") is not None]
             if kept:
-                series[(case, name)] = kept[0]
+                series[(case, name)] = kept[0]["trajectory"]
         metrics["cases"][case] = {"train_road": train_road, "test_road": test_road, "controllers": ctrls,
                                   "training": [models[("case", train_road, s)] for s in seeds]}
     metrics["steering_experiment"] = steering
     metrics["personalisation"] = {"drivers": list(c.drivers), "train_road": c.personal_train_road,
                                   "test_road": c.personal_test_road, "rmse_steer_rad": matrix,
+                                  "rmse_steer_lqr_rad": lqr_row,
                                   "diagonal_smallest_in_column": [
                                       bool(np.argmin([matrix[i][j] for i in range(len(c.drivers))]) == j)
                                       for j in range(len(c.drivers))]}
@@ -336,7 +347,7 @@ def make_figures(out: Path, series: dict, metrics: dict, c: ReproduceConfig) -> 
         for name in ("driver", "lqr", "neurodob"):
             s = series.get((case, name))
             if s:
-                ax.plot(s["series"]["time_s"], s["series"]["steer"], colours[name], lw=1.0,
+                ax.plot(s.time_s, s.steer_cmd_rad, colours[name], lw=1.0,
                         label=CONTROLLER_LABELS[name])
         ax.set(xlabel="time [s]", ylabel="road-wheel angle [rad]",
                title=f"{case}: steering input on {test_road} (NeuroDOB trained on {metrics['cases'][case]['train_road']})")
@@ -349,9 +360,9 @@ def make_figures(out: Path, series: dict, metrics: dict, c: ReproduceConfig) -> 
         for name in ("driver", "lqr", "neurodob", "lqr-ff"):
             s = series.get((case, name))
             if s:
-                axes[0].plot(s["series"]["time_s"], s["series"]["e_y"], colours[name], lw=1.0,
+                axes[0].plot(s.time_s, s.e_y_m, colours[name], lw=1.0,
                              label=CONTROLLER_LABELS[name], ls="--" if name == "lqr-ff" else "-")
-                axes[1].plot(s["series"]["time_s"], s["series"]["e_psi"], colours[name], lw=1.0,
+                axes[1].plot(s.time_s, s.e_psi_rad, colours[name], lw=1.0,
                              ls="--" if name == "lqr-ff" else "-")
         axes[0].set(ylabel="e_y [m]", title=f"{case}: tracking errors on {test_road}")
         axes[1].set(xlabel="time [s]", ylabel="e_psi [rad]")
@@ -399,19 +410,19 @@ def make_figures(out: Path, series: dict, metrics: dict, c: ReproduceConfig) -> 
     return names
 
 
-def make_video(out: Path, series: dict, c: ReproduceConfig) -> str | None:
+def make_video(out: Path, series: dict, c: ReproduceConfig) -> dict | None:
     """LQR against NeuroDOB on map1 (Case 1), side by side, the first ``video_duration_s``."""
     from neurodob.render import render_comparison
 
     a, b = series.get(("case1", "lqr")), series.get(("case1", "neurodob"))
-    if not a or not b:
+    if a is None or b is None:
         return None
-    n = int(round(c.video_duration_s / 0.01))
     path = out / "lqr_vs_neurodob_map1.mp4"
-    render_comparison([a["qpos"][:n], b["qpos"][:n]], [a["series"]["e_y"][:n], b["series"]["e_y"][:n]],
-                      ["LQR", "LQR+NeuroDOB"], plant=c.plant, road="map1", out_path=path,
-                      width=c.video_size[0], height=c.video_size[1], fps=c.video_fps)
-    return path.name
+    stats = render_comparison([a, b], ["LQR", "LQR+NeuroDOB"], c.plant, "map1", path, camera="chase",
+                              width=c.video_size[0], height=c.video_size[1], fps=c.video_fps,
+                              duration_s=c.video_duration_s)
+    return {"file": path.name, "frames": stats.get("frames"), "render_fps": stats.get("render_fps"),
+            "wall_s": stats.get("wall_s")}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -465,9 +476,11 @@ def render_report(m: dict) -> str:
           f"{_change(PAPER['steering'][1], PAPER['steering'][0]):+.1f} % |"]
     p = m["personalisation"]
     L += ["", "## Personalisation", "",
-          f"One NeuroDOB per driver profile, trained on {p['train_road']}; each drives {p['test_road']} closed loop "
-          "with every driver in shadow. Steering RMSE [mrad] of model i (row) against driver j (column); "
-          "the diagonal should be the smallest in each column.", "",
+          f"One NeuroDOB per driver profile, trained on that driver's drive of {p['train_road']}. Every driver "
+          f"also drives {p['test_road']} (never seen in training); each model replays each driver's "
+          f"{p['test_road']} drive open loop. Steering RMSE [mrad] of LQR+NeuroDOB model i (row) against "
+          "driver j (column) on driver j's own states; bold: the best model for that driver. "
+          "The diagonal should be the smallest in each column.", "",
           "| model \\ driver | " + " | ".join(p["drivers"]) + " |", "|---|" + "---|" * len(p["drivers"])]
     for i, d in enumerate(p["drivers"]):
         cells = []
@@ -476,12 +489,14 @@ def render_report(m: dict) -> str:
             best = i == int(np.argmin([p["rmse_steer_rad"][k][j] for k in range(len(p["drivers"]))]))
             cells.append(f"**{v:.3f}**" if best else f"{v:.3f}")
         L.append(f"| {d} | " + " | ".join(cells) + " |")
+    L.append("| plain LQR | " + " | ".join(f"{v * 1e3:.3f}" for v in p["rmse_steer_lqr_rad"]) + " |")
     ok = sum(p["diagonal_smallest_in_column"])
     L += ["", f"Diagonal smallest in {ok} of {len(p['drivers'])} columns.", ""]
     L += ["## Discussion", ""] + discussion(m)
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in m["figures"]]
     if m.get("video"):
-        L += ["", f"Video: [{m['video']}]({m['video']}) — LQR (left) against LQR+NeuroDOB (right) on map1."]
+        v = m["video"]["file"]
+        L += ["", f"Video: [{v}]({v}) — LQR (left) against LQR+NeuroDOB (right) on map1, chase camera, live e_y."]
     elif m.get("video_error"):
         L += ["", f"Video not rendered: {m['video_error']}"]
     L += ["", "Every number above is in `metrics.json`; the data and models are under `data/` and `models/`.", ""]
@@ -499,14 +514,15 @@ def discussion(m: dict) -> list[str]:
         dr = np.mean(ct["driver"]["rmse_e_y_m"])
         ep_l, ep_n = np.mean(ct["lqr"]["rmse_e_psi_rad"]), np.mean(ct["neurodob"]["rmse_e_psi_rad"])
         p = PAPER[case]
-        gain_nd = lq - nd
-        share = (lq - ff) / gain_nd if gain_nd > 0 else math.nan
         out.append(
             f"- **{case}** ({cm['train_road']} → {cm['test_road']}): NeuroDOB changes e_y RMSE by "
-            f"{_change(nd, lq):+.0f} % against plain LQR (paper {_change(p['neurodob'][0], p['lqr'][0]):+.0f} %); "
-            f"e_psi by {_change(ep_n, ep_l):+.0f} % (paper 0 %). Plain LQR+FF alone reaches e_y {ff:.4f} m, i.e. "
-            + (f"{share:.0%} of NeuroDOB's reduction" if math.isfinite(share) else "more than NeuroDOB")
-            + f"; the driver reaches {dr:.4f} m.")
+            f"{_change(nd, lq):+.0f} % against plain LQR (paper {_change(p['neurodob'][0], p['lqr'][0]):+.0f} %) "
+            f"and e_psi by {_change(ep_n, ep_l):+.0f} % (paper 0 %). Plain LQR with curvature feed-forward, "
+            f"no learning at all, reaches e_y {ff:.4f} m ({_change(ff, lq):+.0f} %) against NeuroDOB's {nd:.4f} m; "
+            f"the driver it imitates reaches {dr:.4f} m.")
+    from neurodob.road import load_road
+
+    kmax = {r: load_road(r).max_abs_curvature_1pm for r in ("map1", "map2", "map3")}
     c1, c2, c3 = (np.mean(m["cases"][k]["controllers"]["neurodob"]["rmse_e_y_m"]) /
                   np.mean(m["cases"][k]["controllers"]["lqr"]["rmse_e_y_m"]) for k in ("case1", "case2", "case3"))
     out.append(
@@ -515,22 +531,36 @@ def discussion(m: dict) -> list[str]:
         f"{c1:.2f}, {c2:.2f} and {c3:.2f}: " +
         ("the same ordering." if c1 <= c3 <= c2 else "not the paper's ordering.") +
         " Most of what plain LQR lacks is curvature feed-forward: without it LQR holds a steady e_y offset "
-        "−δ_ff/k₁ on every curve, and a network fed e_y, e_psi and δ_LQR learns to supply that offset, "
-        "which transfers to any road whose curvatures lie within the training range.")
+        "−δ_ff/k₁ on every curve, and a network fed e_y, e_psi and δ_LQR learns to supply that offset. "
+        f"That transfers to roads whose curvatures lie inside the training range and extrapolates poorly outside "
+        f"it: max |κ| is {kmax['map1']:.4f} 1/m on map1, {kmax['map2']:.4f} on map2 and {kmax['map3']:.4f} on map3"
+        + (", so map1 covers map2's range while map3 stops short of it and the Case 3 network must extrapolate "
+           "on map2's sharpest curves: here the diversity of the training curvatures matters more than the "
+           "similarity of the road shapes." if kmax["map1"] >= kmax["map2"] > kmax["map3"] else "."))
+    spans = []
+    for case, cm in m["cases"].items():
+        v = [np.mean(r["rmse_e_psi_rad"]) for r in cm["controllers"].values()]
+        spans.append(f"{case} {min(v):.4f}–{max(v):.4f} rad")
     out.append(
-        "- e_psi is nearly unchanged by every controller because in steady cornering it equals the vehicle's "
-        "sideslip (−l_r κ + l_f m V² κ/(2 C_αr L)), which no steering removes — this agrees with the paper's 0 %.")
+        "- e_psi: in steady cornering the heading error equals the vehicle's sideslip "
+        "(−l_r κ + l_f m V² κ/(2 C_αr L)), which no steering removes, so it moves much less than e_y; across all "
+        f"six controllers its RMSE spans {', '.join(spans)}. The paper reports exactly 0 % change; here the "
+        "controllers that remove the curve offset also shorten the heading transients at curve entry.")
     st = m["steering_experiment"]
     out.append(
         f"- Steering experiment: {st['change_percent']:+.0f} % steering RMSE against the logged driver "
         f"(paper −68 %). Our log is synthetic (driver D1 in the simulator with sensor noise), so it shows the method "
         "working on a log with production-car sensor rates, not on a real car.")
     p = m["personalisation"]
+    M = np.array(p["rmse_steer_rad"])
+    own = np.diag(M)
+    other = np.array([np.min(np.delete(M[:, j], j)) for j in range(len(M))])
     out.append(
-        f"- Personalisation: the diagonal is the smallest in {sum(p['diagonal_smallest_in_column'])} of "
-        f"{len(p['drivers'])} columns: " +
-        ("each model steers most like the driver it was trained on." if all(p["diagonal_smallest_in_column"])
-         else "not every model is closest to its own driver; drivers whose style is mostly a different "
-              "steady-state curve response are told apart, drivers that differ mainly in delay or noise "
-              "are harder for a network that sees only the current state."))
+        f"- Personalisation (which the paper claims but does not test across drivers): the model trained on a "
+        f"driver is the best model for that driver in {sum(p['diagonal_smallest_in_column'])} of "
+        f"{len(p['drivers'])} columns, on a road none of them was trained on; its steering RMSE is "
+        f"{np.mean(own / other):.2f}× that of the best other driver's model on average. "
+        "What a network of the current state cannot copy is a driver's internal dynamics (reaction delay, "
+        "neuromuscular lag, noise): it reproduces a driver's steady curve behaviour and state feedback, "
+        "not the driver's timing.")
     return out
