@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from neurodob import signals as S
 from neurodob.bicycle import BicycleModel
 from neurodob.cli import main
 from neurodob.errors import ConfigError, InputError
@@ -142,3 +143,30 @@ def test_plant_check_json_for_the_nominal_plant(capsys):
     assert 0.98 <= res["yaw_rate_gain_ratio"] <= 1.02
     assert res["understeer_gradient_sim"] == pytest.approx(res["understeer_gradient_bicycle"], rel=0.05)
     assert res["steps_per_second"] > 0 and res["bare_mj_step_per_second"] > 0
+
+
+def test_segment_friction_reaches_the_tyres():
+    from neurodob.road import RoadSegment, RoadSpec, load_road
+
+    road = load_road(RoadSpec(name="patch", friction=0.9, segments=(
+        RoadSegment(30.0, 0.0, 0.0), RoadSegment(30.0, 0.0, 0.0, friction=0.3), RoadSegment(100.0, 0.0, 0.0))))
+    plant = Plant("default", road=road)
+    seen = []
+    for _ in range(500):  # 5 s at 13.9 m/s: through the patch
+        plant.step(0.0)
+        s = plant.observation()[S.S]
+        seen.append((s, float(plant._mu[0])))
+    on_patch = [mu for s, mu in seen if 31.0 < s < 59.0]
+    off_patch = [mu for s, mu in seen if s < 29.0 or s > 61.0]
+    assert on_patch and all(mu == 0.3 for mu in on_patch)
+    assert off_patch and all(mu == 0.9 for mu in off_patch)
+
+
+def test_road_visuals_are_in_the_scene_but_do_not_collide():
+    plant = Plant("default", road="map2")
+    m = plant.model
+    names = [m.geom(i).name for i in range(m.ngeom)]
+    road_geoms = [i for i, n in enumerate(names) if n.startswith("road_")]
+    assert any(names[i].startswith("road_asphalt") for i in road_geoms)
+    assert any(names[i].startswith("road_line_left") for i in road_geoms)
+    assert all(m.geom_contype[i] == 0 and m.geom_conaffinity[i] == 0 for i in road_geoms)
