@@ -8,9 +8,10 @@ Backend: EGL unless the user set ``MUJOCO_GL`` (``egl``, ``osmesa`` or ``glfw``)
 module sets ``MUJOCO_GL=egl`` when it is unset; the GL context is created from the matching
 ``mujoco.<backend>`` module, so it works even when ``mujoco`` was imported earlier.
 
-Fast settings: no multisampling (``model.vis.quality.offsamples = 0``), shadows and reflections
-off. On a 2-core CPU with Mesa llvmpipe that is about 70 frames/s at 640x480 against 8 at MuJoCo's
-defaults.
+Fast settings (:func:`fast_visual_settings`, applied to the model handed to the renderer): no
+multisampling (``model.vis.quality.offsamples = 0``), shadows and reflections off, 2-D textures
+flattened to their mean colour. On a loaded 2-core CPU with Mesa llvmpipe: 640x480 chase view about
+50 frames/s, top view about 100, against 8 at MuJoCo's defaults.
 
 Cameras: ``chase`` rides with the chassis (behind and above), ``top`` looks straight down and
 follows the car.
@@ -58,10 +59,31 @@ def _gl_context_class():
     return GLContext
 
 
-def fast_visual_settings(model: mujoco.MjModel) -> None:
-    """No multisampling and no shadows (the cheap settings for CPU rendering)."""
+# A flat material lit like its texture: under the scene's lights an untextured material renders
+# about 1.65x brighter than the same mean colour as a texture (grass plane, top view; the chase
+# view comes out a little darker than textured).
+_FLAT_TEXTURE_GAIN = 0.61
+
+
+def fast_visual_settings(model: mujoco.MjModel, flat_textures: bool = True) -> None:
+    """The cheap settings for CPU rendering: no multisampling, no shadows, and (``flat_textures``)
+    2-D textures replaced by their mean colour, no specular highlight. On llvmpipe the fine grass
+    checker costs more than the rest of the scene: 640x480 chase view ~24 -> ~55 frames/s."""
     model.vis.quality.offsamples = 0
     model.vis.quality.shadowsize = 0
+    if not flat_textures:
+        return
+    role = mujoco.mjtTextureRole.mjTEXROLE_RGB
+    for i in range(model.nmat):
+        t = model.mat_texid[i, role]
+        if t < 0 or model.tex_type[t] != mujoco.mjtTexture.mjTEXTURE_2D:
+            continue
+        nch = model.tex_nchannel[t]
+        n = model.tex_width[t] * model.tex_height[t] * nch
+        mean = model.tex_data[model.tex_adr[t]:model.tex_adr[t] + n].reshape(-1, nch)[:, :3].mean(0) / 255.0
+        model.mat_rgba[i, :3] *= mean * _FLAT_TEXTURE_GAIN
+        model.mat_texid[i, :] = -1
+        model.mat_specular[i] = 0.0
 
 
 class OffscreenRenderer:
@@ -72,12 +94,13 @@ class OffscreenRenderer:
     (ghost cars), each recoloured with its RGBA.
     """
 
-    def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 10000):
+    def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 10000,
+                 flat_textures: bool = True):
         if width < 2 or height < 2:
             raise InputError(f"render size {width}x{height}: width and height must be >= 2")
         self.model = model
         self.width, self.height = int(width), int(height)
-        fast_visual_settings(model)
+        fast_visual_settings(model, flat_textures)
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         self._gl = _gl_context_class()(self.width, self.height)

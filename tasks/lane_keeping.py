@@ -7,9 +7,10 @@ substep — wrapped, not copied: :class:`Physics` shares the Plant's ``MjModel``
 :func:`neurodob.rollout.rollout` integrate the same equations.
 
 Timing: control timestep 0.01 s, physics timestep 0.002 s (the ``default`` plant profile;
-5 substeps). Against 1 ms over a 100 s LQR run on map1 it moves e_y by at most 1.5 mm
-(RMS 0.5 mm, under 1 % of the e_y RMS), e_psi by 0.27 mrad, yaw rate by 1 mrad/s, and it is
-1.6x faster.
+5 substeps). Over a 100 s LQR run on map1, against a 0.5 ms reference, 2 ms is off by at most
+2.3 mm in e_y (RMS 0.7 mm, 1 % of the run's e_y RMS of 77 mm), 0.41 mrad in e_psi and
+1.5 mrad/s in yaw rate; 1 ms halves those errors (first order) at 1.7x the cost
+(about 150 against 260 us per control step on a 2-core CPU).
 
 Action: the commanded road-wheel angle [rad], shape (1,), bounded by the steering actuator's range
 (``steering.max_angle_rad``). A non-finite action raises :class:`neurodob.errors.InputError`; a finite
