@@ -91,7 +91,8 @@ class OffscreenRenderer:
 
     ``render(data, camera)`` draws ``data``'s current pose (call ``mj_forward`` first, or use
     :meth:`render_qpos`); ``extra`` adds the dynamic geoms of other ``MjData`` of the same model
-    (ghost cars), each recoloured with its RGBA.
+    (ghost cars), each recoloured with its RGBA. The constructor applies :func:`fast_visual_settings`
+    to ``model`` in place (visual fields only; the physics is untouched).
     """
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 10000,
