@@ -25,6 +25,6 @@
            diffuse="0.7 0.7 0.7"/>
     <geom name="ground" type="plane" size="0 0 1" material="grass" contype="0" conaffinity="1"
           condim="1"/>
-    <camera name="top" mode="trackcom" target="chassis" pos="0 0 60" xyaxes="1 0 0 0 1 0" fovy="45"/>
+    <camera name="top" mode="trackcom" target="chassis" pos="0 0 30" xyaxes="1 0 0 0 1 0" fovy="45"/>
   </worldbody>
 </mujoco>
