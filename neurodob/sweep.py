@@ -421,11 +421,20 @@ def _ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> Iterato
     ray = import_ray()
     started_here = False
     if not ray.is_initialized():
-        env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
-        if address:
-            ray.init(address=address, runtime_env=env, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers, runtime_env=env, log_to_driver=False, include_dashboard=False)
+        threads = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        if address:  # cluster workers get the one-thread setting through the runtime environment
+            ray.init(address=address, runtime_env={"env_vars": threads}, log_to_driver=False)
+        else:  # local workers inherit it from the raylet started here (a runtime_env costs seconds)
+            saved = {k: os.environ.get(k) for k in threads}
+            os.environ.update(threads)
+            try:
+                ray.init(num_cpus=workers, log_to_driver=False, include_dashboard=False)
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
         started_here = True
     try:
         remote = ray.remote(num_cpus=1)(_ray_task)

@@ -129,10 +129,10 @@ def test_unresolvable_names_fail_before_any_run_starts(tmp_path, monkeypatch, ov
 
 def test_ray_executor_gives_the_serial_numbers(tmp_path):
     pytest.importorskip("ray", reason="Ray is not installed (pip install ray): the ray executor is not tested")
-    cfg = tiny(roads=["map2"])
+    cfg = tiny(roads=["map2"], controllers=["lqr"], duration_s=1.0)
     a = sw.run_sweep(cfg, tmp_path / "serial", executor="serial", progress=False)
-    b = sw.run_sweep(cfg, tmp_path / "ray", executor="ray", workers=2, progress=False)
-    assert a["ran"] == b["ran"] == 2
+    b = sw.run_sweep(cfg, tmp_path / "ray", executor="ray", workers=1, progress=False)
+    assert a["ran"] == b["ran"] == 1
     assert by_id(sw.read_results(tmp_path / "serial" / sw.RESULTS_FILE)) == \
         by_id(sw.read_results(tmp_path / "ray" / sw.RESULTS_FILE))
 

@@ -1,0 +1,590 @@
+"""How close the closed loop runs to the physics floor, and what everything around it costs.
+
+:func:`run_bench` measures, in one process with one plant model and one set of settings:
+
+* the floor: bare ``mj_step`` of the plant's model (physics steps/s);
+* :meth:`Plant.step` with its tyre model and actuator (per physics step), and with the road projection;
+* closed-loop control steps/s of LQR and LQR+NeuroDOB through the lean runner
+  (:func:`neurodob.rollout.rollout`) and through the dm_control environment (``tasks.load``);
+* NeuroDOB inference per step: the folded numpy runtime against torch eager at batch 1;
+* training seconds per epoch on ~50k samples (synthetic data: the cost does not depend on the values);
+* render frames/s at 640x480 and MP4 encoding frames/s;
+* process-pool speedup on 2 workers against serial for a small sweep, and Ray's per-task overhead.
+
+Timing discipline: every timed block runs with the garbage collector off; the floor, plant and
+closed-loop blocks are interleaved within each repetition (so background load hits them alike) and
+the best (minimum) time over the repetitions is kept. ``overhead_ratio`` is the closed-loop time per
+physics step over the bare ``mj_step`` time per physics step. Anything whose dependency is missing is
+reported as ``"unavailable: <reason>"`` instead of failing the bench.
+"""
+from __future__ import annotations
+
+import gc
+import json
+import math
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["run_bench", "format_table", "TARGETS", "REQUIRED_KEYS"]
+
+TARGETS = {"overhead_ratio": ("<=", 1.5), "realtime_factor_neurodob": (">=", 40.0),
+           "neurodob_inference_us": ("<=", 30.0), "process_pool_speedup": (">=", 1.7)}
+REQUIRED_KEYS = ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s", "overhead_ratio",
+                 "realtime_factor_neurodob", "neurodob_inference_us", "render_fps")
+ROAD = "map2"
+
+
+def _timed(fn: Callable[[], float | None]) -> float:
+    """Wall time of ``fn()`` [s] with the garbage collector off; ``fn`` may return its own timing."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        t0 = time.perf_counter()
+        own = fn()
+        t = time.perf_counter() - t0
+    finally:
+        if was:
+            gc.enable()
+    return t if own is None else own
+
+
+def _unavailable(exc: BaseException | str) -> str:
+    msg = exc if isinstance(exc, str) else (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    if not isinstance(exc, str) and isinstance(exc, ImportError):
+        msg = f"{getattr(exc, 'name', None) or msg} not installed"
+    return f"unavailable: {msg}"
+
+
+# ------------------------------------------------------------------------------------ NeuroDOB model
+def synthetic_dataset(n_rows: int, K: np.ndarray, seed: int = 0):
+    """One continuous 100 Hz segment with plausible scales: delta_d = delta_lqr + a small smooth term."""
+    from neurodob.learning.dataset import Dataset
+
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal((n_rows, 4)) * np.array([0.05, 0.05, 0.01, 0.02])
+    d_lqr = -(x @ np.asarray(K, float).reshape(4))
+    d_d = d_lqr + 0.004 * np.tanh(8.0 * x[:, 0]) + 0.002 * np.sin(40.0 * x[:, 2]) + 1e-4 * rng.standard_normal(n_rows)
+    cols = {"time_s": np.arange(n_rows) * 0.01, "speed_mps": np.full(n_rows, 50 / 3.6),
+            "e_y": x[:, 0], "e_y_dot": x[:, 1], "e_psi": x[:, 2], "e_psi_dot": x[:, 3],
+            "delta_lqr": d_lqr, "delta_d": d_d}
+    return Dataset(cols, {"road": "synthetic", "driver": "synthetic", "plant": "default", "seed": seed})
+
+
+def train_tiny(plant_cfg, epochs: int, n_train: int = 50_000, seed: int = 0) -> dict:
+    """Train a NeuroDOB network for ``epochs`` on synthetic data with about ``n_train`` training rows;
+    returns the checkpoint dict (its ``metrics`` hold ``seconds_per_epoch`` and ``n_train``)."""
+    from neurodob.bicycle import BicycleModel
+    from neurodob.learning.train import TrainConfig, train
+    from neurodob.lqr import LQRWeights, design_lqr
+
+    K = design_lqr(BicycleModel.from_plant(plant_cfg), LQRWeights())
+    cfg = TrainConfig(max_epochs=epochs, early_stop_patience=max(epochs, 1), seed=seed)
+    n_rows = int(math.ceil(n_train / (1.0 - cfg.val_fraction))) + 2 * cfg.val_gap_samples * cfg.val_blocks
+    return train(synthetic_dataset(n_rows, K, seed), cfg, progress=False)
+
+
+# ------------------------------------------------------------------------------------ benches
+def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> dict:
+    """µs per call of the runtime (FoldedMLP.run and the whole controller step) and torch eager."""
+    import torch
+
+    from neurodob import signals as S
+    from neurodob.learning.runtime import FoldedMLP
+    from neurodob.learning.train import build_model
+
+    out = {}
+    net = FoldedMLP.from_checkpoint(ckpt)
+    net.input_buffer[:] = 0.01
+    obs = np.zeros(S.N_OBS)
+    obs[:4] = (0.05, -0.02, 0.01, 0.003)
+    obs[S.SPEED] = 13.9
+
+    def loop_run():
+        run = net.run
+        for _ in range(n):
+            run()
+
+    def loop_step():
+        step = ctrl.step
+        for _ in range(n):
+            step(obs)
+
+    model = build_model(ckpt)
+    model.eval()
+    xt = torch.full((1, net.n_in), 0.01, dtype=next(model.parameters()).dtype)
+    n_t = max(n // 10, 200)
+
+    def loop_torch():
+        with torch.no_grad():
+            for _ in range(n_t):
+                model(xt)
+
+    prev = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        loop_torch()  # warm-up
+        t_run = min(_timed(loop_run) for _ in range(reps)) / n
+        t_step = min(_timed(loop_step) for _ in range(reps)) / n
+        t_torch = min(_timed(loop_torch) for _ in range(reps)) / n_t
+        X = np.random.default_rng(0).standard_normal((256, net.n_in)) * 0.05
+        Xs = (X - np.asarray(ckpt["input_mean"])) / np.asarray(ckpt["input_std"])
+        with torch.no_grad():
+            ref = model(torch.from_numpy(Xs).to(xt.dtype)).double().numpy() * ckpt["target_std"] + ckpt["target_mean"]
+        diff = float(np.max(np.abs(net.batch(X) - ref)))
+    finally:
+        torch.set_num_threads(prev)
+    out.update(neurodob_inference_us=t_step * 1e6, neurodob_mlp_run_us=t_run * 1e6,
+               torch_eager_batch1_us=t_torch * 1e6, torch_over_runtime=t_torch / t_run,
+               runtime_vs_torch_max_abs_diff_rad=diff)
+    return out
+
+
+def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
+    """Timed blocks (name -> fn returning seconds per unit) for one repetition."""
+    import mujoco
+
+    from neurodob.rollout import rollout
+
+    m, d = plant.model, plant.data
+    n_phys = n_ctrl * plant.n_substeps
+    blocks = {}
+
+    def floor():
+        plant.reset(seed=0)
+        step = mujoco.mj_step
+        t0 = time.perf_counter()
+        for _ in range(n_phys):
+            step(m, d)
+        return (time.perf_counter() - t0) / n_phys
+
+    def plant_step():
+        plant.reset(seed=0)
+        step = plant.step
+        t0 = time.perf_counter()
+        for _ in range(n_ctrl):
+            step(0.001)
+        return (time.perf_counter() - t0) / n_phys
+
+    obs = np.zeros(20)
+
+    def plant_step_observe():
+        from neurodob import signals as S
+
+        o = obs[:S.N_OBS]
+        plant.reset(seed=0)
+        step, observe = plant.step, plant.observation
+        t0 = time.perf_counter()
+        for _ in range(n_ctrl):
+            step(0.001)
+            observe(o)
+        return (time.perf_counter() - t0) / n_phys
+
+    blocks["floor"] = floor
+    blocks["plant_step"] = plant_step
+    blocks["plant_step_observe"] = plant_step_observe
+    dt = plant.control_timestep_s
+    for name, ctrl in controllers.items():
+        def lean(ctrl=ctrl):
+            tr = rollout(ctrl, plant=plant, duration_s=n_ctrl * dt, seed=0, record_qpos=True)
+            if tr.info["steps"] != n_ctrl:
+                raise RuntimeError(f"closed loop ended early: {tr.info['termination']}")
+            return tr.info["wall_time_s"] / n_ctrl
+        blocks[f"lean_{name}"] = lean
+    if use_dm:
+        import tasks
+
+        env = tasks.load("lane_keeping", ROAD, task_kwargs={"random": 0, "time_limit": n_ctrl * dt + 0.5 * dt,
+                                                             "plant": plant.cfg})
+        physics = env.physics
+        action = np.zeros(1)
+        for name, ctrl in controllers.items():
+            def dm(ctrl=ctrl):
+                ts = env.reset()
+                ctrl.reset(physics.plant.road, 0)
+                step_env, step_ctrl, sig = env.step, ctrl.step, physics.signals
+                k = 0
+                t0 = time.perf_counter()
+                while k < n_ctrl:
+                    action[0] = step_ctrl(sig())
+                    ts = step_env(action)
+                    k += 1
+                    if ts.last():
+                        break
+                t = time.perf_counter() - t0
+                if k != n_ctrl:
+                    raise RuntimeError(f"dm_control episode ended after {k} of {n_ctrl} steps")
+                return t / n_ctrl
+            blocks[f"dm_{name}"] = dm
+    return blocks
+
+
+def _bench_render(plant, n_frames: int, reps: int, tmp: Path) -> dict:
+    """640x480 offscreen frames/s (chase camera, shadows and reflections off) and MP4 encoding fps."""
+    out = {}
+    try:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        import mujoco
+
+        from neurodob.rollout import rollout
+        from neurodob.controllers import make_controller
+
+        tr = rollout(make_controller("lqr", plant=plant.cfg), plant=plant, duration_s=n_frames * 0.04, seed=0)
+        qpos = tr.qpos[::4]
+        m = plant.model
+        d = mujoco.MjData(m)
+        r = mujoco.Renderer(m, 480, 640)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        cam = m.camera("chase").id if m.ncam else -1
+        frames = []
+
+        def render_all(keep=False):
+            for q in qpos:
+                d.qpos[:] = q
+                mujoco.mj_forward(m, d)
+                r.update_scene(d, camera=cam)
+                img = r.render()
+                if keep:
+                    frames.append(img.copy())
+
+        render_all(keep=True)  # warm-up (shader compile) and the frames to encode
+        t = min(_timed(render_all) for _ in range(reps))
+        out["render_fps"] = len(qpos) / t
+        out["render_settings"] = f"640x480, offsamples={m.vis.quality.offsamples}, no shadows/reflections, {os.environ.get('MUJOCO_GL')}"
+        r.close()
+    except Exception as exc:  # no GL context on this machine
+        return {"render_fps": _unavailable(exc), "mp4_encode_fps": _unavailable("no rendered frames")}
+    try:
+        import imageio_ffmpeg
+
+        def encode():
+            w = imageio_ffmpeg.write_frames(str(tmp / "bench.mp4"), (640, 480), fps=25, macro_block_size=16,
+                                            ffmpeg_log_level="error")
+            w.send(None)
+            for f in frames:
+                w.send(f)
+            w.close()
+
+        t = min(_timed(encode) for _ in range(max(2, reps - 1)))
+        out["mp4_encode_fps"] = len(frames) / t
+    except Exception as exc:
+        out["mp4_encode_fps"] = _unavailable(exc)
+    return out
+
+
+def _pool_sweep_config(quick: bool):
+    from neurodob.sweep import sweep_config_from_dict
+
+    return sweep_config_from_dict({"name": "bench", "roads": [ROAD], "controllers": ["lqr", "lqr-ff"],
+                                   "seeds": [0, 1] if quick else [0, 1, 2, 3],
+                                   "duration_s": 4.0 if quick else 60.0})
+
+
+def _timed_sweep(cfg, out: Path, executor: str) -> float:
+    from neurodob import sweep as sw
+
+    sw._PLANT_CACHE.clear()  # each executor builds its own plants, as a fresh sweep would
+    t0 = time.perf_counter()
+    stats = sw.run_sweep(cfg, out, executor=executor, workers=2, progress=False, summary=False)
+    wall = time.perf_counter() - t0
+    if stats["errors"] or stats["ran"] != cfg.n_runs:
+        raise RuntimeError(f"bench sweep with {executor}: {stats['errors']} errors, {stats['ran']} runs")
+    return wall
+
+
+def _bench_pool(quick: bool, tmp: Path) -> dict:
+    """Wall time of a small sweep (validation, plant builds, pool start included): serial, then a
+    2-worker process pool."""
+    cfg = _pool_sweep_config(quick)
+    serial = _timed_sweep(cfg, tmp / "sweep_serial", "serial")
+    pool = _timed_sweep(cfg, tmp / "sweep_process", "process")
+    return {"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s, "pool_serial_s": serial,
+            "pool_2workers_s": pool, "process_pool_speedup": serial / pool}
+
+
+def _noop(x):
+    return x
+
+
+def _bench_ray(quick: bool, tmp: Path, serial_s: float | None) -> dict:
+    """Local Ray with 2 CPUs: start time, per-task overhead of a no-op (throughput with 2 workers and
+    one-at-a-time round trip), and (full mode) the bench sweep through the ray executor."""
+    try:
+        import ray
+    except ImportError:
+        return {"ray_task_overhead_ms": "not installed"}
+    n_tasks = 100 if quick else 1000
+    t0 = time.perf_counter()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    out = {"ray_start_s": time.perf_counter() - t0, "ray_version": ray.__version__}
+    try:
+        f = ray.remote(num_cpus=1)(_noop)
+        ray.get([f.remote(i) for i in range(20)])  # workers up
+        t0 = time.perf_counter()
+        ray.get([f.remote(i) for i in range(n_tasks)])
+        out["ray_task_overhead_ms"] = (time.perf_counter() - t0) / n_tasks * 1e3
+        m = max(n_tasks // 4, 10)
+        t0 = time.perf_counter()
+        for i in range(m):
+            ray.get(f.remote(i))
+        out["ray_task_roundtrip_ms"] = (time.perf_counter() - t0) / m * 1e3
+        if not quick and serial_s:
+            wall = _timed_sweep(_pool_sweep_config(quick), tmp / "sweep_ray", "ray")
+            out["ray_2workers_s"] = wall
+            out["ray_speedup"] = serial_s / wall
+    finally:
+        ray.shutdown()
+    return out
+
+
+def _machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    vers = {}
+    from importlib import metadata
+
+    for name in ("mujoco", "numpy", "torch", "dm-control", "numba"):
+        try:
+            vers[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    n_cpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {"cpu": cpu, "cpus": n_cpu, "python": platform.python_version(), "versions": vers}
+
+
+SECTIONS = ("training", "closed_loop", "inference", "render", "pool", "ray")
+
+
+def run_bench(quick: bool = False, plant="default", model: str | None = None,
+              log: Callable[[str], None] | None = None, skip: tuple = ()) -> dict:
+    """Run every measurement; returns a flat JSON-able dict (see :data:`REQUIRED_KEYS`).
+
+    ``quick`` shortens every block (a functional check, noisier numbers); ``model`` is a NeuroDOB
+    checkpoint to use instead of a network trained for a few epochs on synthetic data here. ``skip``
+    names sections of :data:`SECTIONS` not to run (``closed_loop`` always runs); they are reported
+    as ``"skipped"``.
+    """
+    bad = sorted(set(skip) - set(SECTIONS))
+    if bad:
+        from neurodob.errors import InputError
+        raise InputError(f"bench: unknown section {bad[0]!r} to skip; sections: {', '.join(SECTIONS)}")
+    from neurodob.controllers import make_controller
+    from neurodob.plant import Plant
+    from neurodob.plant_config import load_plant
+
+    say = log or (lambda s: None)
+    reps = 3 if quick else 7
+    n_ctrl = 300 if quick else 1500            # control steps per closed-loop block (3 s / 15 s)
+    res: dict = {"quick": quick, "road": ROAD, "load_avg_before": list(os.getloadavg()), **_machine()}
+    cfg = load_plant(plant)
+    res.update(plant=cfg.name, physics_timestep_s=cfg.simulation.physics_timestep_s,
+               control_timestep_s=cfg.simulation.control_timestep_s, n_substeps=cfg.simulation.n_substeps)
+    with tempfile.TemporaryDirectory(prefix="neurodob-bench-") as td:
+        tmp = Path(td)
+        # -- NeuroDOB network: trained here for a few epochs (also the training measurement)
+        say("training a NeuroDOB network on synthetic data")
+        ckpt = None
+        try:
+            from neurodob.learning.train import load_checkpoint, save_checkpoint
+
+            if "training" in skip and model is None:  # still need a network: one epoch on 2k rows
+                t_ckpt = train_tiny(cfg, epochs=1, n_train=2000)
+                res["training_s_per_epoch"] = "skipped"
+            else:
+                t_ckpt = train_tiny(cfg, epochs=1 if quick else 3)
+                res["training_s_per_epoch"] = t_ckpt["metrics"]["seconds_per_epoch"]
+                res["training_rows"] = t_ckpt["metrics"]["n_train"]
+            if model is None:
+                ckpt = t_ckpt
+                model = str(save_checkpoint(ckpt, tmp / "bench_model.pt"))
+                res["neurodob_model"] = "synthetic (trained here)"
+            else:
+                ckpt = load_checkpoint(model)
+                res["neurodob_model"] = str(model)
+        except Exception as exc:
+            res["training_s_per_epoch"] = _unavailable(exc)
+        # -- closed loop
+        say("closed loop: floor, plant, lean runner, dm_control")
+        plant_obj = Plant(cfg, road=ROAD)
+        ctrls = {"lqr": make_controller("lqr", plant=cfg)}
+        if model is not None:
+            try:
+                ctrls["neurodob"] = make_controller("neurodob", plant=cfg, model=model)
+            except Exception as exc:
+                res["closed_loop_neurodob_control_steps_per_s"] = _unavailable(exc)
+        use_dm = True
+        try:
+            import tasks  # noqa: F401
+        except Exception as exc:
+            use_dm = False
+            res["dm_control"] = _unavailable(exc)
+        blocks = _closed_loop_blocks(plant_obj, ctrls, n_ctrl, use_dm)
+        best: dict = {}
+        failed: dict = {}
+        for name, fn in blocks.items():  # warm-up (numba, caches)
+            try:
+                fn()
+            except Exception as exc:
+                failed[name] = _unavailable(exc)
+        for _ in range(reps):
+            for name, fn in blocks.items():
+                if name in failed:
+                    continue
+                t = _timed(fn)
+                best[name] = min(best.get(name, math.inf), t)
+        nsub = plant_obj.n_substeps
+        dt = plant_obj.control_timestep_s
+        t_floor = best["floor"]
+        res["floor_steps_per_s"] = 1.0 / t_floor
+        res["floor_us_per_physics_step"] = t_floor * 1e6
+        res["floor_realtime_factor"] = cfg.simulation.physics_timestep_s / t_floor
+        res["plant_step_us_per_physics_step"] = best["plant_step"] * 1e6
+        res["plant_step_observe_us_per_physics_step"] = best["plant_step_observe"] * 1e6
+        res["plant_step_ratio"] = best["plant_step"] / t_floor
+        for route, prefix in (("lean", "closed_loop"), ("dm", "dm_control")):
+            for name in ctrls:
+                key = f"{route}_{name}"
+                label = f"{prefix}_{name}"
+                if key in failed:
+                    res[f"{label}_control_steps_per_s"] = failed[key]
+                    continue
+                if key not in best:
+                    continue
+                t_step = best[key]  # per control step
+                res[f"{label}_control_steps_per_s"] = 1.0 / t_step
+                res[f"{label}_us_per_control_step"] = t_step * 1e6
+                res[f"{label}_overhead_ratio"] = (t_step / nsub) / t_floor
+                res[f"{label}_realtime_factor"] = dt / t_step
+        if "closed_loop_neurodob_overhead_ratio" in res:
+            res["overhead_ratio"] = res["closed_loop_neurodob_overhead_ratio"]
+            res["realtime_factor_neurodob"] = res["closed_loop_neurodob_realtime_factor"]
+        else:
+            res.setdefault("closed_loop_neurodob_control_steps_per_s", _unavailable("no NeuroDOB model"))
+            res["overhead_ratio"] = res["realtime_factor_neurodob"] = res["closed_loop_neurodob_control_steps_per_s"]
+        # -- inference
+        say("inference")
+        if "inference" in skip:
+            res["neurodob_inference_us"] = "skipped"
+        elif ckpt is not None and "neurodob" in ctrls:
+            try:
+                res.update(_bench_inference(ckpt, ctrls["neurodob"], 5_000 if quick else 30_000, reps))
+            except Exception as exc:
+                res["neurodob_inference_us"] = _unavailable(exc)
+        else:
+            res["neurodob_inference_us"] = _unavailable("no NeuroDOB model")
+        # -- render and video
+        say("render and MP4")
+        if "render" in skip:
+            res["render_fps"] = res["mp4_encode_fps"] = "skipped"
+        else:
+            res.update(_bench_render(plant_obj, 20 if quick else 60, 2 if quick else 3, tmp))
+        # -- parallel
+        say("process pool and Ray")
+        if "pool" in skip:
+            res["process_pool_speedup"] = "skipped"
+        else:
+            try:
+                res.update(_bench_pool(quick, tmp))
+            except Exception as exc:
+                res["process_pool_speedup"] = _unavailable(exc)
+        if "ray" in skip:
+            res["ray_task_overhead_ms"] = "skipped"
+        else:
+            try:
+                res.update(_bench_ray(quick, tmp, res.get("pool_serial_s")))
+            except Exception as exc:
+                res["ray_task_overhead_ms"] = _unavailable(exc)
+    res["load_avg_after"] = list(os.getloadavg())
+    res["targets"] = {k: f"{op} {v:g}" for k, (op, v) in TARGETS.items()}
+    res["targets_met"] = {k: (isinstance(res.get(k), float) and (res[k] <= v if op == "<=" else res[k] >= v))
+                          for k, (op, v) in TARGETS.items()}
+    return res
+
+
+def profile_closed_loop(plant="default", model: str | None = None, seconds: float = 20.0, top: int = 18) -> str:
+    """cProfile of one lean closed-loop run (NeuroDOB if ``model`` is given, else LQR): the top entries
+    by own time, as text."""
+    import cProfile
+    import io
+    import pstats
+
+    from neurodob.controllers import make_controller
+    from neurodob.plant import Plant
+    from neurodob.plant_config import load_plant
+    from neurodob.rollout import rollout
+
+    cfg = load_plant(plant)
+    p = Plant(cfg, road=ROAD)
+    ctrl = make_controller("neurodob", plant=cfg, model=model) if model else make_controller("lqr", plant=cfg)
+    rollout(ctrl, plant=p, duration_s=1.0)
+    pr = cProfile.Profile()
+    pr.enable()
+    rollout(ctrl, plant=p, duration_s=seconds)
+    pr.disable()
+    s = io.StringIO()
+    pstats.Stats(pr, stream=s).sort_stats("tottime").print_stats(top)
+    return s.getvalue()
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:,.3g}" if abs(v) < 1000 else f"{v:,.0f}"
+    return str(v)
+
+
+_ROWS = (
+    ("floor: bare mj_step", "floor_steps_per_s", "physics steps/s", "floor_us_per_physics_step", "us/physics step"),
+    ("plant step (tyre, actuator)", "plant_step_us_per_physics_step", "us/physics step", "plant_step_ratio", "x floor"),
+    ("plant step + road projection", "plant_step_observe_us_per_physics_step", "us/physics step", None, None),
+    ("lean runner, LQR", "closed_loop_lqr_control_steps_per_s", "control steps/s", "closed_loop_lqr_overhead_ratio", "x floor"),
+    ("lean runner, LQR+NeuroDOB", "closed_loop_neurodob_control_steps_per_s", "control steps/s", "overhead_ratio", "x floor"),
+    ("  real-time factor (1 core)", "realtime_factor_neurodob", "x real time", None, None),
+    ("dm_control env, LQR", "dm_control_lqr_control_steps_per_s", "control steps/s", "dm_control_lqr_overhead_ratio", "x floor"),
+    ("dm_control env, LQR+NeuroDOB", "dm_control_neurodob_control_steps_per_s", "control steps/s", "dm_control_neurodob_overhead_ratio", "x floor"),
+    ("NeuroDOB step (numpy runtime)", "neurodob_inference_us", "us/step", "neurodob_mlp_run_us", "us MLP only"),
+    ("NeuroDOB torch eager, batch 1", "torch_eager_batch1_us", "us/step", "torch_over_runtime", "x runtime"),
+    ("training, ~50k samples", "training_s_per_epoch", "s/epoch", "training_rows", "train rows"),
+    ("render 640x480", "render_fps", "frames/s", None, None),
+    ("MP4 encoding 640x480", "mp4_encode_fps", "frames/s", None, None),
+    ("process pool, 2 workers", "process_pool_speedup", "x serial", "pool_serial_s", "s serial"),
+    ("Ray local, 2 workers", "ray_speedup", "x serial", "ray_start_s", "s start, not counted"),
+    ("Ray per-task overhead", "ray_task_overhead_ms", "ms/task", "ray_task_roundtrip_ms", "ms round trip"),
+)
+
+
+def format_table(res: dict) -> str:
+    """The results as a table for people, with the targets."""
+    lines = [f"neurodob bench{' (quick)' if res.get('quick') else ''}: plant {res.get('plant')}, road {res.get('road')}, "
+             f"{res.get('physics_timestep_s')} s physics x {res.get('n_substeps')} per {res.get('control_timestep_s')} s control step",
+             f"machine: {res.get('cpu')}, {res.get('cpus')} CPUs, load average {res.get('load_avg_before', [0])[0]:.2f} -> "
+             f"{res.get('load_avg_after', [0])[0]:.2f}", ""]
+    w = max(len(r[0]) for r in _ROWS)
+    for label, k1, u1, k2, u2 in _ROWS:
+        if k1 not in res:
+            continue
+        cell = f"{_fmt(res[k1])} {u1}" if not isinstance(res[k1], str) else res[k1]
+        if k2 and k2 in res and not isinstance(res[k2], str):
+            cell += f"   ({_fmt(res[k2])} {u2})"
+        tgt = TARGETS.get(k1) or TARGETS.get(k2 or "")
+        if tgt:
+            key = k1 if k1 in TARGETS else k2
+            ok = res.get("targets_met", {}).get(key)
+            cell += f"   [target {key} {tgt[0]} {tgt[1]:g}: {'met' if ok else 'MISSED'}]"
+        lines.append(f"{label:<{w}}  {cell}")
+    return "\n".join(lines)
+
+
+def to_json(res: dict) -> str:
+    return json.dumps(res, indent=2, sort_keys=True, default=str)

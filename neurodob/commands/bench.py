@@ -1,0 +1,37 @@
+"""``neurodob bench``: closed loop against the physics floor, inference, training, render, parallel scaling."""
+from __future__ import annotations
+
+HELP = "measure closed-loop speed against the bare physics floor, inference, training, rendering and scaling"
+
+
+def configure(parser) -> None:
+    parser.add_argument("--json", action="store_true", help="print the results as JSON (not the table)")
+    parser.add_argument("--quick", action="store_true", help="short blocks: a functional check, noisier numbers")
+    parser.add_argument("--plant", default="default", help="plant profile name or YAML file (default: default)")
+    parser.add_argument("--model", default=None,
+                        help="NeuroDOB checkpoint to time (default: a network trained here on synthetic data)")
+    parser.add_argument("--skip", default="", help="comma-separated sections not to run: "
+                        "training, inference, render, pool, ray")
+    parser.add_argument("--out", default=None, help="also write the JSON to this file")
+    parser.add_argument("--profile", action="store_true",
+                        help="instead: cProfile one 20 s closed-loop run and print where the time goes")
+
+
+def run(args) -> int:
+    import sys
+
+    from neurodob.bench import format_table, profile_closed_loop, run_bench, to_json
+
+    if args.profile:
+        print(profile_closed_loop(args.plant, args.model))
+        return 0
+    skip = tuple(x.strip() for x in args.skip.split(",") if x.strip())
+    res = run_bench(quick=args.quick, plant=args.plant, model=args.model, skip=skip,
+                    log=None if args.json else (lambda s: print(f"... {s}", file=sys.stderr, flush=True)))
+    text = to_json(res)
+    if args.out:
+        from neurodob.config import atomic_write
+
+        atomic_write(args.out, lambda fh: fh.write(text.encode()))
+    print(text if args.json else format_table(res))
+    return 0

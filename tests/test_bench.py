@@ -1,0 +1,56 @@
+"""``neurodob bench --quick`` runs end to end and reports every headline number (no timing assertions)."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from neurodob.bench import REQUIRED_KEYS, format_table
+
+
+@pytest.fixture(scope="module")
+def quick_bench(tmp_path_factory):
+    from neurodob.cli import main
+
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    # Ray and the pool are covered by tests/test_sweep.py; here they would only cost time
+    rc = main(["bench", "--quick", "--json", "--skip", "ray,pool", "--out", str(out)])
+    assert rc == 0
+    return json.loads(out.read_text())
+
+
+def positive_finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+def test_quick_bench_reports_every_required_number_positive_and_finite(quick_bench):
+    for key in REQUIRED_KEYS:
+        v = quick_bench[key]
+        if key == "render_fps" and isinstance(v, str):
+            assert v.startswith("unavailable: ")  # no GL on this machine: said, not crashed
+            continue
+        assert positive_finite(v), (key, v)
+
+
+def test_quick_bench_measures_each_route_and_the_runtime_against_torch(quick_bench):
+    for key in ("floor_us_per_physics_step", "plant_step_us_per_physics_step", "closed_loop_lqr_control_steps_per_s",
+                "dm_control_lqr_control_steps_per_s", "dm_control_neurodob_control_steps_per_s",
+                "torch_eager_batch1_us", "training_s_per_epoch", "realtime_factor_neurodob"):
+        assert positive_finite(quick_bench[key]), key
+    assert quick_bench["training_rows"] >= 49_000
+    assert quick_bench["runtime_vs_torch_max_abs_diff_rad"] < 1e-5  # the folded runtime is the same network
+    assert quick_bench["ray_task_overhead_ms"] == quick_bench["process_pool_speedup"] == "skipped"
+
+
+def test_bench_table_names_the_targets(quick_bench):
+    table = format_table(quick_bench)
+    assert "overhead_ratio <= 1.5" in table and "real-time factor" in table
+
+
+def test_bench_rejects_an_unknown_section():
+    from neurodob.bench import run_bench
+    from neurodob.errors import InputError
+
+    with pytest.raises(InputError, match="colour"):
+        run_bench(quick=True, skip=("colour",))
