@@ -11,9 +11,10 @@
 * render frames/s at 640x480 and MP4 encoding frames/s;
 * process-pool speedup on 2 workers against serial for a small sweep, and Ray's per-task overhead.
 
-Timing discipline: every timed block runs with the garbage collector off; the floor, plant and
-closed-loop blocks are interleaved within each repetition (so background load hits them alike) and
-the best (minimum) time over the repetitions is kept. ``overhead_ratio`` is the closed-loop time per
+Timing discipline: every timed block runs with the garbage collector off; single-core blocks are
+timed in thread CPU time (robust on a shared machine), rendering, encoding and the parallel sweeps in
+wall time; the floor, plant and closed-loop blocks are interleaved within each repetition (so
+background load hits them alike) and the best (minimum) time over the repetitions is kept. ``overhead_ratio`` is the closed-loop time per
 physics step over the bare ``mj_step`` time per physics step. Anything whose dependency is missing is
 reported as ``"unavailable: <reason>"`` instead of failing the bench.
 """
@@ -40,14 +41,19 @@ REQUIRED_KEYS = ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s"
 ROAD = "map2"
 
 
-def _timed(fn: Callable[[], float | None]) -> float:
-    """Wall time of ``fn()`` [s] with the garbage collector off; ``fn`` may return its own timing."""
+# Single-core blocks are timed in CPU time of this thread: on a machine shared with other jobs, wall
+# time measures the scheduler; thread CPU time measures the work (cache pollution by neighbours remains).
+CLOCK = time.thread_time
+
+
+def _timed(fn: Callable[[], float | None], clock: Callable[[], float] = CLOCK) -> float:
+    """Time of ``fn()`` [s] on ``clock`` with the garbage collector off; ``fn`` may return its own timing."""
     was = gc.isenabled()
     gc.disable()
     try:
-        t0 = time.perf_counter()
+        t0 = clock()
         own = fn()
-        t = time.perf_counter() - t0
+        t = clock() - t0
     finally:
         if was:
             gc.enable()
@@ -158,18 +164,18 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
     def floor():
         plant.reset(seed=0)
         step = mujoco.mj_step
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n_phys):
             step(m, d)
-        return (time.perf_counter() - t0) / n_phys
+        return (CLOCK() - t0) / n_phys
 
     def plant_step():
         plant.reset(seed=0)
         step = plant.step
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n_ctrl):
             step(0.001)
-        return (time.perf_counter() - t0) / n_phys
+        return (CLOCK() - t0) / n_phys
 
     obs = np.zeros(20)
 
@@ -179,11 +185,11 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
         o = obs[:S.N_OBS]
         plant.reset(seed=0)
         step, observe = plant.step, plant.observation
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n_ctrl):
             step(0.001)
             observe(o)
-        return (time.perf_counter() - t0) / n_phys
+        return (CLOCK() - t0) / n_phys
 
     blocks["floor"] = floor
     blocks["plant_step"] = plant_step
@@ -191,10 +197,12 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
     dt = plant.control_timestep_s
     for name, ctrl in controllers.items():
         def lean(ctrl=ctrl):
+            t0 = CLOCK()
             tr = rollout(ctrl, plant=plant, duration_s=n_ctrl * dt, seed=0, record_qpos=True)
+            t = CLOCK() - t0
             if tr.info["steps"] != n_ctrl:
                 raise RuntimeError(f"closed loop ended early: {tr.info['termination']}")
-            return tr.info["wall_time_s"] / n_ctrl
+            return t / n_ctrl
         blocks[f"lean_{name}"] = lean
     if use_dm:
         import tasks
@@ -209,14 +217,14 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
                 ctrl.reset(physics.plant.road, 0)
                 step_env, step_ctrl, sig = env.step, ctrl.step, physics.signals
                 k = 0
-                t0 = time.perf_counter()
+                t0 = CLOCK()
                 while k < n_ctrl:
                     action[0] = step_ctrl(sig())
                     ts = step_env(action)
                     k += 1
                     if ts.last():
                         break
-                t = time.perf_counter() - t0
+                t = CLOCK() - t0
                 if k != n_ctrl:
                     raise RuntimeError(f"dm_control episode ended after {k} of {n_ctrl} steps")
                 return t / n_ctrl
@@ -225,53 +233,37 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool):
 
 
 def _bench_render(plant, n_frames: int, reps: int, tmp: Path) -> dict:
-    """640x480 offscreen frames/s (chase camera, shadows and reflections off) and MP4 encoding fps."""
-    out = {}
+    """640x480 frames/s of the chase view from logged qpos and MP4 encoding frames/s, through
+    :mod:`neurodob.render` (its fast settings; wall time: llvmpipe is threaded, ffmpeg runs apart)."""
     try:
         os.environ.setdefault("MUJOCO_GL", "egl")
-        import mujoco
-
-        from neurodob.rollout import rollout
+        from neurodob import render as R
         from neurodob.controllers import make_controller
+        from neurodob.plant import build_model
+        from neurodob.rollout import rollout
 
         tr = rollout(make_controller("lqr", plant=plant.cfg), plant=plant, duration_s=n_frames * 0.04, seed=0)
         qpos = tr.qpos[::4]
-        m = plant.model
-        d = mujoco.MjData(m)
-        r = mujoco.Renderer(m, 480, 640)
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        cam = m.camera("chase").id if m.ncam else -1
+        model = build_model(plant.cfg, plant.road)  # the renderer edits visual settings in place
         frames = []
+        with R.OffscreenRenderer(model, 640, 480) as r:
+            def render_all(keep=False):
+                for q in qpos:
+                    img = r.render_qpos(q, "chase")
+                    if keep:
+                        frames.append(img)
 
-        def render_all(keep=False):
-            for q in qpos:
-                d.qpos[:] = q
-                mujoco.mj_forward(m, d)
-                r.update_scene(d, camera=cam)
-                img = r.render()
-                if keep:
-                    frames.append(img.copy())
-
-        render_all(keep=True)  # warm-up (shader compile) and the frames to encode
-        t = min(_timed(render_all) for _ in range(reps))
-        out["render_fps"] = len(qpos) / t
-        out["render_settings"] = f"640x480, offsamples={m.vis.quality.offsamples}, no shadows/reflections, {os.environ.get('MUJOCO_GL')}"
-        r.close()
-    except Exception as exc:  # no GL context on this machine
+            render_all(keep=True)  # warm-up (shader compile) and the frames to encode
+            t = min(_timed(render_all, time.perf_counter) for _ in range(reps))
+        out = {"render_fps": len(qpos) / t,
+               "render_settings": f"640x480 chase view, neurodob.render fast settings, MUJOCO_GL={os.environ.get('MUJOCO_GL')}"}
+    except Exception as exc:  # no GL context on this machine, or no renderer
         return {"render_fps": _unavailable(exc), "mp4_encode_fps": _unavailable("no rendered frames")}
     try:
-        import imageio_ffmpeg
-
         def encode():
-            w = imageio_ffmpeg.write_frames(str(tmp / "bench.mp4"), (640, 480), fps=25, macro_block_size=16,
-                                            ffmpeg_log_level="error")
-            w.send(None)
-            for f in frames:
-                w.send(f)
-            w.close()
+            R.write_mp4(frames, tmp / "bench.mp4", fps=25)
 
-        t = min(_timed(encode) for _ in range(max(2, reps - 1)))
+        t = min(_timed(encode, time.perf_counter) for _ in range(max(2, reps - 1)))
         out["mp4_encode_fps"] = len(frames) / t
     except Exception as exc:
         out["mp4_encode_fps"] = _unavailable(exc)
@@ -286,26 +278,44 @@ def _pool_sweep_config(quick: bool):
                                    "duration_s": 4.0 if quick else 60.0})
 
 
-def _timed_sweep(cfg, out: Path, executor: str) -> float:
+def _machine_busy_s() -> float | None:
+    """CPU seconds all cores of this machine have been busy since boot (Linux ``/proc/stat``)."""
+    try:
+        f = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+        user, nice, system, idle, iowait, irq, softirq, steal = (float(x) for x in f[:8])
+        return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None]:
+    """(wall time [s], other processes' CPU use during it [cores]) of the bench sweep."""
     from neurodob import sweep as sw
 
     sw._PLANT_CACHE.clear()  # each executor builds its own plants, as a fresh sweep would
+    busy0, own0 = _machine_busy_s(), os.times()
     t0 = time.perf_counter()
     stats = sw.run_sweep(cfg, out, executor=executor, workers=2, progress=False, summary=False)
     wall = time.perf_counter() - t0
+    busy1, own1 = _machine_busy_s(), os.times()
     if stats["errors"] or stats["ran"] != cfg.n_runs:
         raise RuntimeError(f"bench sweep with {executor}: {stats['errors']} errors, {stats['ran']} runs")
-    return wall
+    other = None
+    if busy0 is not None and executor != "ray":  # ray workers are not our children
+        own = sum(own1[:4]) - sum(own0[:4])
+        other = max(0.0, (busy1 - busy0 - own) / wall)
+    return wall, other
 
 
 def _bench_pool(quick: bool, tmp: Path) -> dict:
     """Wall time of a small sweep (validation, plant builds, pool start included): serial, then a
     2-worker process pool."""
     cfg = _pool_sweep_config(quick)
-    serial = _timed_sweep(cfg, tmp / "sweep_serial", "serial")
-    pool = _timed_sweep(cfg, tmp / "sweep_process", "process")
+    serial, bg_serial = _timed_sweep(cfg, tmp / "sweep_serial", "serial")
+    pool, bg_pool = _timed_sweep(cfg, tmp / "sweep_process", "process")
     return {"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s, "pool_serial_s": serial,
-            "pool_2workers_s": pool, "process_pool_speedup": serial / pool}
+            "pool_2workers_s": pool, "process_pool_speedup": serial / pool,
+            "pool_background_cores_serial": bg_serial, "pool_background_cores_pool": bg_pool}
 
 
 def _noop(x):
@@ -335,7 +345,7 @@ def _bench_ray(quick: bool, tmp: Path, serial_s: float | None) -> dict:
             ray.get(f.remote(i))
         out["ray_task_roundtrip_ms"] = (time.perf_counter() - t0) / m * 1e3
         if not quick and serial_s:
-            wall = _timed_sweep(_pool_sweep_config(quick), tmp / "sweep_ray", "ray")
+            wall, _ = _timed_sweep(_pool_sweep_config(quick), tmp / "sweep_ray", "ray")
             out["ray_2workers_s"] = wall
             out["ray_speedup"] = serial_s / wall
     finally:
@@ -385,8 +395,8 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
     from neurodob.plant_config import load_plant
 
     say = log or (lambda s: None)
-    reps = 3 if quick else 7
-    n_ctrl = 300 if quick else 1500            # control steps per closed-loop block (3 s / 15 s)
+    reps = 4 if quick else 25              # short blocks, many repetitions: the minimum finds quiet moments
+    n_ctrl = 200 if quick else 400             # control steps per closed-loop block (2 s / 4 s simulated)
     res: dict = {"quick": quick, "road": ROAD, "load_avg_before": list(os.getloadavg()), **_machine()}
     cfg = load_plant(plant)
     res.update(plant=cfg.name, physics_timestep_s=cfg.simulation.physics_timestep_s,
@@ -479,7 +489,7 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
             res["neurodob_inference_us"] = "skipped"
         elif ckpt is not None and "neurodob" in ctrls:
             try:
-                res.update(_bench_inference(ckpt, ctrls["neurodob"], 5_000 if quick else 30_000, reps))
+                res.update(_bench_inference(ckpt, ctrls["neurodob"], 5_000 if quick else 20_000, min(reps, 7)))
             except Exception as exc:
                 res["neurodob_inference_us"] = _unavailable(exc)
         else:
@@ -559,6 +569,7 @@ _ROWS = (
     ("render 640x480", "render_fps", "frames/s", None, None),
     ("MP4 encoding 640x480", "mp4_encode_fps", "frames/s", None, None),
     ("process pool, 2 workers", "process_pool_speedup", "x serial", "pool_serial_s", "s serial"),
+    ("  other jobs' CPU meanwhile", "pool_background_cores_pool", "cores busy (pool run)", "pool_background_cores_serial", "cores, serial run"),
     ("Ray local, 2 workers", "ray_speedup", "x serial", "ray_start_s", "s start, not counted"),
     ("Ray per-task overhead", "ray_task_overhead_ms", "ms/task", "ray_task_roundtrip_ms", "ms round trip"),
 )
