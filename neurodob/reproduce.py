@@ -57,6 +57,7 @@ class ReproduceConfig:
     drivers: tuple = DRIVERS
     personal_train_road: str = "map1"
     personal_test_road: str = "map2"
+    personal_ablation_features: tuple = ("kappa_preview",)  # extra inputs for a second personal matrix
     log_train_fraction: float = 0.6
     log_duration_s: float | None = None
     video_duration_s: float = 20.0
@@ -72,7 +73,7 @@ class ReproduceConfig:
     @classmethod
     def quick_config(cls, seeds: int = 1, **kw) -> "ReproduceConfig":
         return cls(seeds=seeds, collect_duration_s=30.0, eval_duration_s=30.0, max_epochs=40,
-                   drivers=("D0", "D2"), log_duration_s=40.0, video_duration_s=2.0, video_size=(160, 120),
+                   drivers=("D0", "D2"), personal_ablation_features=(), log_duration_s=40.0, video_duration_s=2.0, video_size=(160, 120),
                    video_fps=10, quick=True, **kw)
 
 
@@ -107,6 +108,8 @@ def _train_job(job: dict) -> dict:
             ds = Dataset({k: v[keep] for k, v in ds.columns.items()}, ds.metadata, ds.path)
         datasets.append(ds)
     cfg = TrainConfig(max_epochs=job["max_epochs"], seed=job["seed"])
+    if job.get("extra_features"):
+        cfg = dataclasses.replace(cfg, features=cfg.features + tuple(job["extra_features"]))
     ckpt = train(datasets, cfg, seed=job["seed"], progress=False)
     save_checkpoint(ckpt, job["out"])
     m = ckpt.get("metrics", {})
@@ -150,6 +153,12 @@ def _personal_job(job: dict) -> list[float]:
 # ---------------------------------------------------------------------------------------------
 # the job
 # ---------------------------------------------------------------------------------------------
+def _diagonal_best(matrix) -> list[bool]:
+    """Per column j: is row j the smallest?"""
+    M = np.asarray(matrix, float)
+    return [bool(np.argmin(M[:, j]) == j) for j in range(M.shape[1])] if M.size else []
+
+
 def _stats(values) -> dict:
     v = np.asarray(values, float)
     return {"mean": float(np.mean(v)), "std": float(np.std(v, ddof=1)) if len(v) > 1 else 0.0}
@@ -204,6 +213,13 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
         train_jobs.append({"key": ("personal", d), "data": [paths[(c.personal_train_road, d)]], "seed": c.base_seed,
                            "max_epochs": c.max_epochs,
                            "out": str(out / "models" / f"neurodob_{c.personal_train_road}_{d}_s{c.base_seed}.pt")})
+    if c.personal_ablation_features:
+        for d in c.drivers:
+            train_jobs.append({"key": ("personal+", d), "data": [paths[(c.personal_train_road, d)]],
+                               "seed": c.base_seed, "max_epochs": c.max_epochs,
+                               "extra_features": c.personal_ablation_features,
+                               "out": str(out / "models" / f"neurodob_{c.personal_train_road}_{d}_s{c.base_seed}"
+                                                         f"_{'+'.join(c.personal_ablation_features)}.pt")})
     train_jobs.append({"key": ("log",), "data": [log_path], "seed": c.base_seed, "max_epochs": c.max_epochs,
                        "time_fraction": c.log_train_fraction, "out": str(out / "models" / "neurodob_highway_log.pt")})
     trained = parallel_map(_train_job, [{k: v for k, v in j.items() if k != "key"} for j in train_jobs], W, "train", progress)
@@ -231,7 +247,10 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     # 5. personalisation: model i replayed on driver j's held-out drive of the test road
     logs = [paths[(c.personal_test_road, d)] for d in c.drivers]
     pjobs = [{"model": personal_models[d]["path"], "plant": c.plant, "logs": logs} for d in c.drivers]
-    matrix = parallel_map(_personal_job, pjobs, W, "personalise", progress)
+    if c.personal_ablation_features:
+        pjobs += [{"model": models[("personal+", d)]["path"], "plant": c.plant, "logs": logs} for d in c.drivers]
+    rows = parallel_map(_personal_job, pjobs, W, "personalise", progress)
+    matrix, matrix_ablation = rows[:len(c.drivers)], rows[len(c.drivers):]
     lqr_row = [float(np.sqrt(np.mean((load_dataset(p)["delta_lqr"] - load_dataset(p)["delta_d"]) ** 2)))
                for p in logs]
     stages.update()
@@ -258,9 +277,10 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     metrics["personalisation"] = {"drivers": list(c.drivers), "train_road": c.personal_train_road,
                                   "test_road": c.personal_test_road, "rmse_steer_rad": matrix,
                                   "rmse_steer_lqr_rad": lqr_row,
-                                  "diagonal_smallest_in_column": [
-                                      bool(np.argmin([matrix[i][j] for i in range(len(c.drivers))]) == j)
-                                      for j in range(len(c.drivers))]}
+                                  "ablation_features": list(c.personal_ablation_features),
+                                  "rmse_steer_rad_ablation": matrix_ablation,
+                                  "diagonal_smallest_in_column": _diagonal_best(matrix),
+                                  "diagonal_smallest_in_column_ablation": _diagonal_best(matrix_ablation)}
     figures = make_figures(out, series, metrics, c)
     metrics["figures"] = figures
     try:
@@ -480,18 +500,13 @@ def render_report(m: dict) -> str:
           f"also drives {p['test_road']} (never seen in training); each model replays each driver's "
           f"{p['test_road']} drive open loop. Steering RMSE [mrad] of LQR+NeuroDOB model i (row) against "
           "driver j (column) on driver j's own states; bold: the best model for that driver. "
-          "The diagonal should be the smallest in each column.", "",
-          "| model \\ driver | " + " | ".join(p["drivers"]) + " |", "|---|" + "---|" * len(p["drivers"])]
-    for i, d in enumerate(p["drivers"]):
-        cells = []
-        for j in range(len(p["drivers"])):
-            v = p["rmse_steer_rad"][i][j] * 1e3
-            best = i == int(np.argmin([p["rmse_steer_rad"][k][j] for k in range(len(p["drivers"]))]))
-            cells.append(f"**{v:.3f}**" if best else f"{v:.3f}")
-        L.append(f"| {d} | " + " | ".join(cells) + " |")
-    L.append("| plain LQR | " + " | ".join(f"{v * 1e3:.3f}" for v in p["rmse_steer_lqr_rad"]) + " |")
-    ok = sum(p["diagonal_smallest_in_column"])
-    L += ["", f"Diagonal smallest in {ok} of {len(p['drivers'])} columns.", ""]
+          "The diagonal should be the smallest in each column.", ""]
+    L += _matrix_table(p["drivers"], p["rmse_steer_rad"], p["rmse_steer_lqr_rad"], "the paper's five inputs")
+    if p.get("rmse_steer_rad_ablation"):
+        L += [""] + _matrix_table(p["drivers"], p["rmse_steer_rad_ablation"], p["rmse_steer_lqr_rad"],
+                                  "the paper's inputs plus " + ", ".join(p["ablation_features"]) +
+                                  " (curvature 1 s ahead; an ablation the paper proposes as future work)")
+    L += [""]
     L += ["## Discussion", ""] + discussion(m)
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in m["figures"]]
     if m.get("video"):
@@ -501,6 +516,18 @@ def render_report(m: dict) -> str:
         L += ["", f"Video not rendered: {m['video_error']}"]
     L += ["", "Every number above is in `metrics.json`; the data and models are under `data/` and `models/`.", ""]
     return "\n".join(L)
+
+
+def _matrix_table(drivers, matrix, lqr_row, title) -> list[str]:
+    M = np.asarray(matrix, float)
+    L = [f"Inputs: {title}.", "", "| model \\ driver | " + " | ".join(drivers) + " |", "|---|" + "---|" * len(drivers)]
+    for i, d in enumerate(drivers):
+        cells = [f"**{M[i, j] * 1e3:.3f}**" if int(np.argmin(M[:, j])) == i else f"{M[i, j] * 1e3:.3f}"
+                 for j in range(len(drivers))]
+        L.append(f"| {d} | " + " | ".join(cells) + " |")
+    L.append("| plain LQR | " + " | ".join(f"{v * 1e3:.3f}" for v in lqr_row) + " |")
+    L += ["", f"Diagonal smallest in {sum(_diagonal_best(M))} of {len(drivers)} columns."]
+    return L
 
 
 def discussion(m: dict) -> list[str]:
@@ -553,14 +580,18 @@ def discussion(m: dict) -> list[str]:
         "working on a log with production-car sensor rates, not on a real car.")
     p = m["personalisation"]
     M = np.array(p["rmse_steer_rad"])
-    own = np.diag(M)
-    other = np.array([np.min(np.delete(M[:, j], j)) for j in range(len(M))])
-    out.append(
-        f"- Personalisation (which the paper claims but does not test across drivers): the model trained on a "
-        f"driver is the best model for that driver in {sum(p['diagonal_smallest_in_column'])} of "
-        f"{len(p['drivers'])} columns, on a road none of them was trained on; its steering RMSE is "
-        f"{np.mean(own / other):.2f}× that of the best other driver's model on average. "
-        "What a network of the current state cannot copy is a driver's internal dynamics (reaction delay, "
-        "neuromuscular lag, noise): it reproduces a driver's steady curve behaviour and state feedback, "
-        "not the driver's timing.")
+    text = (f"- Personalisation (which the paper claims but does not test across drivers): with the paper's "
+            f"inputs the model trained on a driver is the best model for that driver in "
+            f"{sum(p['diagonal_smallest_in_column'])} of {len(p['drivers'])} columns on a road none of them was "
+            "trained on")
+    if p.get("rmse_steer_rad_ablation"):
+        text += (f"; adding {', '.join(p['ablation_features'])} makes it "
+                 f"{sum(p['diagonal_smallest_in_column_ablation'])} of {len(p['drivers'])}")
+    text += (". Two things limit it. A network of the current state cannot copy a driver's internal dynamics "
+             "(reaction delay, neuromuscular lag, noise), and a driver steers from the road ahead, which the "
+             "paper's five inputs do not contain. And coverage: a model trained on a precise driver (D0) has "
+             "seen only small errors and extrapolates badly on a sloppier driver's states "
+             f"(row D0 reaches {M[0].max() * 1e3:.0f} mrad, worse than plain LQR), while a noisy driver's data "
+             "excite the state space and give a model that fits other drivers too.")
+    out.append(text)
     return out
