@@ -310,12 +310,21 @@ def _timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None]:
 def _bench_pool(quick: bool, tmp: Path) -> dict:
     """Wall time of a small sweep (validation, plant builds, pool start included): serial, then a
     2-worker process pool."""
+    from neurodob.sweep import RESULTS_FILE, read_results
+
     cfg = _pool_sweep_config(quick)
     serial, bg_serial = _timed_sweep(cfg, tmp / "sweep_serial", "serial")
     pool, bg_pool = _timed_sweep(cfg, tmp / "sweep_process", "process")
+    # CPU-time view (robust to other jobs): all runs' CPU in the serial sweep over the busiest
+    # worker's CPU in the pool sweep (plant builds included, pool start and parent work left out)
+    cpu_serial = sum(r["timing"]["cpu_s"] for r in read_results(tmp / "sweep_serial" / RESULTS_FILE))
+    per_worker: dict = {}
+    for r in read_results(tmp / "sweep_process" / RESULTS_FILE):
+        per_worker[r["timing"]["pid"]] = per_worker.get(r["timing"]["pid"], 0.0) + r["timing"]["cpu_s"]
     return {"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s, "pool_serial_s": serial,
             "pool_2workers_s": pool, "process_pool_speedup": serial / pool,
-            "pool_background_cores_serial": bg_serial, "pool_background_cores_pool": bg_pool}
+            "pool_background_cores_serial": bg_serial, "pool_background_cores_pool": bg_pool,
+            "process_pool_cpu_bound_speedup": cpu_serial / max(per_worker.values())}
 
 
 def _noop(x):
@@ -569,6 +578,7 @@ _ROWS = (
     ("render 640x480", "render_fps", "frames/s", None, None),
     ("MP4 encoding 640x480", "mp4_encode_fps", "frames/s", None, None),
     ("process pool, 2 workers", "process_pool_speedup", "x serial", "pool_serial_s", "s serial"),
+    ("  from CPU time (idle machine)", "process_pool_cpu_bound_speedup", "x serial", None, None),
     ("  other jobs' CPU meanwhile", "pool_background_cores_pool", "cores busy (pool run)", "pool_background_cores_serial", "cores, serial run"),
     ("Ray local, 2 workers", "ray_speedup", "x serial", "ray_start_s", "s start, not counted"),
     ("Ray per-task overhead", "ray_task_overhead_ms", "ms/task", "ray_task_roundtrip_ms", "ms round trip"),

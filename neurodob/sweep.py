@@ -189,25 +189,57 @@ class RunSpec:
     plant: str
     seed: int
     duration_s: float | None
+    inputs_sha256: str = ""  # digest of the files behind road, plant, driver and model (see expand)
 
     @property
     def run_id(self) -> str:
-        """First 16 hex digits of the SHA-256 of the spec's canonical JSON."""
+        """First 16 hex digits of the SHA-256 of the spec's canonical JSON. The spec holds a digest of
+        its input files, so editing a road, plant, driver or model file (or retraining a model into
+        the same path) gives new ids: stale results are never taken as done."""
         text = json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _file_digest(path: Path, _cache: dict = {}) -> str:
+    key = (str(path), path.stat().st_mtime_ns, path.stat().st_size)
+    if key not in _cache:
+        _cache[key] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return _cache[key]
+
+
+def _input_digest(road: str, plant: str, driver: str | None, model: str | None) -> str:
+    """SHA-256 over the contents of the files a run reads (built-in profiles included)."""
+    from neurodob.config import resolve_named_file
+    from neurodob.controllers.driver import DRIVER_DIR
+    from neurodob.plant_config import PLANT_DIR
+    from neurodob.road import ROAD_DIR
+
+    h = hashlib.sha256()
+    parts = [("road", resolve_named_file(road, ROAD_DIR, "road")), ("plant", resolve_named_file(plant, PLANT_DIR, "plant"))]
+    if driver is not None:
+        parts.append(("driver", resolve_named_file(driver, DRIVER_DIR, "driver")))
+    if model is not None:
+        parts.append(("model", Path(model)))
+    for name, path in parts:
+        h.update(f"{name}:{_file_digest(Path(path))};".encode())
+    return h.hexdigest()
+
+
 def expand(cfg: SweepConfig) -> list[RunSpec]:
-    """The runs of ``cfg`` in a fixed order (roads outermost, seeds innermost)."""
+    """The runs of ``cfg`` in a fixed order (roads outermost, seeds innermost); call :func:`validate`
+    first (the input files must exist)."""
     out = []
     drivers = cfg.drivers or (None,)
+    digests: dict = {}
     for road, driver, ctrl, v, mu, plant, seed in itertools.product(
             cfg.roads, drivers, cfg.controllers, cfg.speeds_kmh, cfg.frictions, cfg.plants, cfg.seeds):
         out.append(RunSpec(road=road, controller=ctrl.label, controller_name=ctrl.name, model=ctrl.model,
                            options_json=json.dumps(ctrl.options or {}, sort_keys=True),
                            driver=driver, shadow_driver=bool(cfg.shadow_driver and driver is not None),
                            speed_kmh=float(v), friction=None if mu is None else float(mu), plant=plant,
-                           seed=int(seed), duration_s=cfg.duration_s))
+                           seed=int(seed), duration_s=cfg.duration_s,
+                           inputs_sha256=digests.setdefault((road, plant, driver, ctrl.model),
+                                                            _input_digest(road, plant, driver, ctrl.model))))
     return out
 
 
@@ -274,7 +306,7 @@ def _plant_for(plant_cfg, road):
 
 def run_one(spec: RunSpec) -> dict:
     """Run ``spec`` and return its result record (never raises for a failing run: ``status: error``)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rec = {"run_id": spec.run_id, "spec": dataclasses.asdict(spec)}
     try:
         import dataclasses as dc
@@ -305,6 +337,7 @@ def run_one(spec: RunSpec) -> dict:
         rec.update(status="error", error=f"{type(exc).__name__}: {exc}",
                    traceback=traceback.format_exc(limit=6))
     timing["wall_s"] = time.perf_counter() - t0
+    timing["cpu_s"] = time.process_time() - c0
     timing["pid"] = os.getpid()
     rec["timing"] = _jsonable(timing)
     return rec

@@ -163,3 +163,15 @@ def test_sweep_command_writes_results_and_summary(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "| lqr | map2 |" in out and "1 ran" in out
     assert (tmp_path / "out" / "summary.md").read_text().count("| lqr |") == 1
+
+
+def test_editing_an_input_file_gives_new_run_ids(tmp_path):
+    from neurodob.road import ROAD_DIR
+
+    road = tmp_path / "r.yaml"
+    road.write_text((ROAD_DIR / "straight.yaml").read_text())
+    cfg = tiny(roads=[str(road)])
+    before = {s.run_id for s in sw.expand(cfg)}
+    assert before == {s.run_id for s in sw.expand(cfg)}
+    road.write_text(road.read_text().replace("friction: 0.9", "friction: 0.8") + "\n# edited\n")
+    assert not before & {s.run_id for s in sw.expand(cfg)}

@@ -23,6 +23,10 @@ def run(args) -> int:
 
     from neurodob.sweep import ExecutorUnavailable, format_summary, load_sweep_config, run_sweep
 
+    if args.address and args.executor != "ray":
+        from neurodob.errors import ConfigError
+
+        raise ConfigError(f"--address {args.address} needs --executor ray")
     cfg = load_sweep_config(args.config)
     out = Path(args.out) if args.out else Path("sweeps") / cfg.name
     try:
