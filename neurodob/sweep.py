@@ -456,7 +456,11 @@ def _ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> Iterato
     if not ray.is_initialized():
         threads = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
         if address:  # cluster workers get the one-thread setting through the runtime environment
-            ray.init(address=address, runtime_env={"env_vars": threads}, log_to_driver=False)
+            try:
+                ray.init(address=address, runtime_env={"env_vars": threads}, log_to_driver=False)
+            except (ValueError, ConnectionError, RuntimeError) as exc:
+                msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise ExecutorUnavailable(f"--address {address}: cannot connect to Ray ({msg})") from None
         else:  # local workers inherit it from the raylet started here (a runtime_env costs seconds)
             saved = {k: os.environ.get(k) for k in threads}
             os.environ.update(threads)
