@@ -1,5 +1,5 @@
 # A small sweep: 2 roads x 1 driver x 3 controllers x 2 speeds x 2 seeds = 24 runs of 20 s.
-# Run:    neurodob sweep examples/sweep_small.yaml --out sweeps/small        (process pool, all cores)
+# Run:    neurodob sweep examples/sweep_small.yaml --out out/sweeps/small       (process pool, all cores)
 #         neurodob sweep examples/sweep_small.yaml --executor serial
 #         neurodob sweep examples/sweep_small.yaml --executor ray --address auto
 # Stop it at any time and run the same command again: finished runs are skipped.

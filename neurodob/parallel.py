@@ -1,21 +1,32 @@
 """One way to run independent jobs on this machine's cores: a fork process pool, one thread per worker."""
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing as mp
 import os
+import signal
+import sys
 from typing import Callable, Iterable, Sequence
 
 
-def init_worker() -> None:
-    """Keep each worker on one thread (torch and BLAS oversubscribe two cores badly otherwise)."""
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["MKL_NUM_THREADS"] = "1"
-    try:
+THREAD_VARS = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def one_thread() -> None:
+    """Keep this process on one thread (torch and BLAS oversubscribe two cores badly otherwise)."""
+    os.environ.update(THREAD_VARS)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+    elif importlib.util.find_spec("torch") is not None:
         import torch
 
         torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover - torch is a dependency
-        pass
+
+
+def init_worker() -> None:
+    """Pool initializer: one thread per worker; children ignore Ctrl-C (the parent handles it)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    one_thread()
 
 
 def default_workers() -> int:

@@ -36,6 +36,7 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from neurodob.config import check_range, from_dict, load_yaml, to_dict
 from neurodob.errors import ConfigError, InputError, NeurodobError
+from neurodob.parallel import THREAD_VARS, init_worker, one_thread
 
 __all__ = ["ControllerEntry", "SweepConfig", "RunSpec", "load_sweep_config", "sweep_config_from_dict",
            "validate", "expand", "run_one", "run_sweep", "read_results", "summarise", "write_summary",
@@ -407,29 +408,6 @@ class _ResultsWriter:
 
 
 # ---------------------------------------------------------------------------------------- executors
-def _init_worker() -> None:
-    """Pool initializer: one thread per worker, children ignore Ctrl-C (the parent handles it)."""
-    import signal
-
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["MKL_NUM_THREADS"] = "1"
-    os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if "torch" in sys.modules or _importable("torch"):
-        try:
-            import torch
-
-            torch.set_num_threads(1)
-        except Exception:  # pragma: no cover - torch broken: the runs that need it report it
-            pass
-
-
-def _importable(name: str) -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec(name) is not None
-
-
 def _serial(specs: Sequence[RunSpec], workers: int, address: str | None) -> Iterator[dict]:
     for s in specs:
         yield run_one(s)
@@ -440,7 +418,7 @@ def _process(specs: Sequence[RunSpec], workers: int, address: str | None) -> Ite
 
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
-    pool = ctx.Pool(processes=workers, initializer=_init_worker)
+    pool = ctx.Pool(processes=workers, initializer=init_worker)
     try:
         for rec in pool.imap_unordered(run_one, specs, chunksize=1):
             yield rec
@@ -454,7 +432,7 @@ def _ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> Iterato
     ray = import_ray()
     started_here = False
     if not ray.is_initialized():
-        threads = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        threads = dict(THREAD_VARS)
         if address:  # cluster workers get the one-thread setting through the runtime environment
             try:
                 ray.init(address=address, runtime_env={"env_vars": threads}, log_to_driver=False)
@@ -486,14 +464,8 @@ def _ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> Iterato
 
 
 def _ray_task(spec: RunSpec) -> dict:
-    _init_worker_threads_only()
+    one_thread()
     return run_one(spec)
-
-
-def _init_worker_threads_only() -> None:
-    os.environ["OMP_NUM_THREADS"] = "1"
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
 
 
 def import_ray():

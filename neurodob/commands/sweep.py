@@ -13,7 +13,7 @@ def configure(parser) -> None:
     parser.add_argument("--address", default=None,
                         help="Ray cluster address (e.g. ray://head:10001 or auto); default: start a local Ray")
     parser.add_argument("--out", default=None,
-                        help="sweep folder for results.jsonl and the summary (default: sweeps/<config name>)")
+                        help="sweep folder for results.jsonl and the summary (default: out/sweeps/<config name>)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -28,7 +28,7 @@ def run(args) -> int:
 
         raise ConfigError(f"--address {args.address} needs --executor ray")
     cfg = load_sweep_config(args.config)
-    out = Path(args.out) if args.out else Path("sweeps") / cfg.name
+    out = Path(args.out) if args.out else Path("out") / "sweeps" / cfg.name
     try:
         stats = run_sweep(cfg, out, executor=args.executor, workers=args.workers, address=args.address,
                           progress=False if args.quiet else None)
