@@ -505,7 +505,7 @@ def render_report(m: dict) -> str:
     if p.get("rmse_steer_rad_ablation"):
         L += [""] + _matrix_table(p["drivers"], p["rmse_steer_rad_ablation"], p["rmse_steer_lqr_rad"],
                                   "the paper's inputs plus " + ", ".join(p["ablation_features"]) +
-                                  " (curvature 1 s ahead; an ablation the paper proposes as future work)")
+                                  " (curvature 1 s ahead; an ablation beyond the paper)")
     L += [""]
     L += ["## Discussion", ""] + discussion(m)
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in m["figures"]]
