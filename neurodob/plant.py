@@ -197,6 +197,9 @@ class Plant:
         self._rate_step = c.steering.rate_limit_radps * self.control_timestep_s if c.steering.rate_limit_radps > 0 else math.inf
         self._speed_ref = c.speed.speed_mps
         self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
+        # compile the substep loop now (n = 0 steps nothing), not inside the first timed control step
+        tyre.physics_substeps(0, self._model_ptr, self._data_ptr, self._sensordata, self._site_xmat, self._xfrc,
+                              self._tyre_prm, self._tyre_idx, self._tyre_state)
         self.reset(seed)
 
     def _bind_views(self) -> None:
@@ -207,6 +210,7 @@ class Plant:
         self._xfrc, self._sensordata, self._site_xmat = d.xfrc_applied, d.sensordata, d.site_xmat
         self._chassis_xmat = d.xmat[self.model.body("chassis").id]
         self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live view of the warning counter
+        self._model_ptr, self._data_ptr = self.model._address, d._address  # for the compiled substep loop
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed=None, s0_m: float = 0.0, e_y0_m: float = 0.0, e_psi0_rad: float = 0.0) -> None:
@@ -318,11 +322,8 @@ class Plant:
         xf[self._chassis_id, 1] = cpsi * fw
         self._wind_force_n = fw
         sd, sx, prm, idx, st = self._sensordata, self._site_xmat, self._tyre_prm, self._tyre_idx, self._tyre_state
-        step1, step2, tyre_step = mujoco.mj_step1, mujoco.mj_step2, tyre.tyre_step
-        for _ in range(self.n_substeps):
-            step1(m, d)
-            tyre_step(sd, sx, xf, prm, idx, st)
-            step2(m, d)
+        # n x (mj_step1, tyre forces, mj_step2) in compiled code: one call per control period
+        tyre.physics_substeps(self.n_substeps, self._model_ptr, self._data_ptr, sd, sx, xf, prm, idx, st)
         self.time_s += self.control_timestep_s
         if not math.isfinite(qp[0] + qp[1] + qv[0] + qv[5]) or self._badqacc.number:
             raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")

@@ -17,8 +17,12 @@ moments come out right).
 """
 from __future__ import annotations
 
+import ctypes
+import glob
 import math
+import os
 
+import mujoco
 import numpy as np
 from numba import njit
 
@@ -103,6 +107,39 @@ def tyre_step(sensordata, site_xmat, xfrc, prm, idx, st):
         st[S_FX, i] = fx
         st[S_FZ, i] = fz
         st[S_ALPHA, i] = alpha
+
+
+def _libmujoco() -> ctypes.CDLL:
+    """The libmujoco that the ``mujoco`` Python package itself loaded (its own shared library)."""
+    folder = os.path.dirname(mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        hits = sorted(glob.glob(os.path.join(folder, pattern)))
+        if hits:
+            return ctypes.CDLL(hits[0])
+    raise ImportError(f"no libmujoco shared library beside {mujoco.__file__}")
+
+
+_LIB = _libmujoco()
+_mj_step1 = _LIB.mj_step1
+_mj_step2 = _LIB.mj_step2
+for _f in (_mj_step1, _mj_step2):
+    _f.argtypes = [ctypes.c_void_p, ctypes.c_void_p]  # (const mjModel*, mjData*)
+    _f.restype = None
+
+
+@njit(cache=False)  # calls C functions by address: numba cannot cache it (compiles in ~0.2 s)
+def physics_substeps(n, model_ptr, data_ptr, sensordata, site_xmat, xfrc, prm, idx, st):
+    """``n`` physics steps: ``mj_step1``, the tyre forces, ``mj_step2``, all in compiled code.
+
+    Exactly the Python loop ``for _ in range(n): mj_step1(m, d); tyre_step(...); mj_step2(m, d)``
+    (bit-identical results) without three interpreter round trips per physics step.
+    ``model_ptr``/``data_ptr`` are the ``_address`` of the :class:`mujoco.MjModel` and
+    :class:`mujoco.MjData`, which the caller keeps alive.
+    """
+    for _ in range(n):
+        _mj_step1(model_ptr, data_ptr)
+        tyre_step(sensordata, site_xmat, xfrc, prm, idx, st)
+        _mj_step2(model_ptr, data_ptr)
 
 
 def warm_up() -> None:
