@@ -191,6 +191,7 @@ class Plant:
         self._fz = self._tyre_state[T.S_FZ]
         self._chassis_id = m.body("chassis").id
         self._steer_qadr = np.array([m.jnt_qposadr[m.joint(f"{k}_steer").id] for k in CORNERS[:2]])
+        self._steer_qadr_list = [int(a) for a in self._steer_qadr]
         self._max_steer = c.steering.max_angle_rad
         self._delay_steps = int(round(c.steering.delay_s / self.control_timestep_s))
         self._lag_k = (1.0 - math.exp(-self.control_timestep_s / c.steering.lag_s)) if c.steering.lag_s > 0 else 1.0
@@ -390,33 +391,31 @@ class Plant:
         """The signals vector (:mod:`neurodob.signals`); road terms are 0 without a road."""
         if out is None:
             out = np.zeros(S.N_OBS)
-        # pose and body velocity from one quaternion evaluation (same arithmetic as pose()/body_velocity())
-        qp = self._qpos
-        c, s_ = self._cos_sin_yaw(qp)
-        x, y = qp[0:2].tolist()
+        # pose and body velocity from one quaternion evaluation (same arithmetic as pose()/body_velocity()),
+        # python floats throughout and one vector write at the end (numpy scalar access costs ~0.1 us each)
+        q = self._qpos.tolist()
+        v = self._qvel.tolist()
+        w, qx, qy, qz = q[3], q[4], q[5], q[6]
+        c = 1.0 - 2.0 * (qy * qy + qz * qz)
+        s_ = 2.0 * (w * qz + qx * qy)
+        nrm = math.hypot(c, s_)
+        c, s_ = c / nrm, s_ / nrm
+        x, y = q[0], q[1]
         psi = math.atan2(s_, c)
-        v0, v1 = self._qvel[0:2].tolist()
-        vx = v0 * c + v1 * s_
-        vy = -v0 * s_ + v1 * c
-        r = self._yaw_rate()
-        out[S.SPEED] = vx
-        out[S.YAW_RATE] = r
-        out[S.STEER_APPLIED] = 0.5 * (qp[self._steer_qadr[0]] + qp[self._steer_qadr[1]])
-        out[S.X] = x
-        out[S.Y] = y
-        out[S.PSI] = psi
-        out[S.V_Y] = vy
-        out[S.TIME] = self.time_s
+        vx = v[0] * c + v[1] * s_
+        vy = -v[0] * s_ + v[1] * c
+        x6, x7, x8 = self._chassis_xmat[6:9].tolist()
+        r = x6 * v[3] + x7 * v[4] + x8 * v[5]
+        a0, a1 = self._steer_qadr_list
+        steer = 0.5 * (q[a0] + q[a1])
         tracker = self.tracker
         if tracker is not None:
             s, e_y, e_y_dot, e_psi, e_psi_dot, kappa = tracker.update(x, y, psi, vx, vy, r)
-            out[S.S] = s
-            out[S.E_Y] = e_y
-            out[S.E_Y_DOT] = e_y_dot
-            out[S.E_PSI] = e_psi
-            out[S.E_PSI_DOT] = e_psi_dot
-            out[S.KAPPA] = kappa
-            out[S.KAPPA_PREVIEW] = tracker.curvature_ahead(preview_m)
+            kappa_prev = tracker.curvature_ahead(preview_m)
+        else:
+            s = e_y = e_y_dot = e_psi = e_psi_dot = kappa = kappa_prev = 0.0
+        # order of neurodob.signals.OBS_NAMES
+        out[:] = (e_y, e_y_dot, e_psi, e_psi_dot, vx, r, kappa, kappa_prev, steer, s, x, y, psi, vy, self.time_s)
         return out
 
     @property
