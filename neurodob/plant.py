@@ -198,6 +198,8 @@ class Plant:
         self._rate_step = c.steering.rate_limit_radps * self.control_timestep_s if c.steering.rate_limit_radps > 0 else math.inf
         self._speed_ref = c.speed.speed_mps
         self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
+        self._rr_coef = c.tyre.rolling_resistance
+        self._kp_speed, self._ki_speed = c.speed.kp_n_per_mps, c.speed.ki_n_per_m
         # compile the substep loop now (n = 0 steps nothing), not inside the first timed control step
         tyre.physics_substeps(0, self._model_ptr, self._data_ptr, self._sensordata, self._site_xmat, self._xfrc,
                               self._tyre_prm, self._tyre_idx, self._tyre_state)
@@ -242,6 +244,7 @@ class Plant:
         self.time_s = 0.0
         self._wind_force_n = 0.0
         self._setup_gusts(seed)
+        self._has_wind = bool(self._gusts) or self.cfg.wind.steady_force_n != 0.0
         self._update_friction()
 
     def _setup_gusts(self, seed) -> None:
@@ -297,36 +300,32 @@ class Plant:
         step = self._rate_step
         du = step if du > step else (-step if du < -step else du)
         self._steer_target += self._lag_k * du
-        d, m = self.data, self.model
         ctrl = self._ctrl
         ctrl[0] = ctrl[1] = self._steer_target
         # longitudinal: PI speed hold on the front (driven) wheels plus rolling resistance
         qv = self._qvel
         qp = self._qpos
         cpsi, spsi = self._cos_sin_yaw(qp)
-        vx = qv[0] * cpsi + qv[1] * spsi
-        err = self._speed_ref - vx
+        v0, v1 = qv[0:2].tolist()
+        err = self._speed_ref - (v0 * cpsi + v1 * spsi)
         self._speed_int += err * self.control_timestep_s
-        sc = self.cfg.speed
-        drive = self._rr_force + sc.kp_n_per_mps * err + sc.ki_n_per_m * self._speed_int
-        rr = self.cfg.tyre.rolling_resistance
-        fz = self._fz
-        fx = self._fx_cmd
-        fx[0] = 0.5 * drive - rr * fz[0]
-        fx[1] = 0.5 * drive - rr * fz[1]
-        fx[2] = -rr * fz[2]
-        fx[3] = -rr * fz[3]
-        # crosswind on the chassis, lateral in the body frame
-        fw = self.wind_force_at(self.time_s) if self._gusts or self.cfg.wind.steady_force_n else 0.0
+        drive = self._rr_force + self._kp_speed * err + self._ki_speed * self._speed_int
+        rr = self._rr_coef
+        f0, f1, f2, f3 = self._fz.tolist()
+        self._fx_cmd[:] = (0.5 * drive - rr * f0, 0.5 * drive - rr * f1, -rr * f2, -rr * f3)
         xf = self._xfrc
-        xf[self._chassis_id, 0] = -spsi * fw
-        xf[self._chassis_id, 1] = cpsi * fw
-        self._wind_force_n = fw
+        if self._has_wind:  # crosswind on the chassis, lateral in the body frame
+            fw = self.wind_force_at(self.time_s)
+            xf[self._chassis_id, 0] = -spsi * fw
+            xf[self._chassis_id, 1] = cpsi * fw
+            self._wind_force_n = fw
         sd, sx, prm, idx, st = self._sensordata, self._site_xmat, self._tyre_prm, self._tyre_idx, self._tyre_state
         # n x (mj_step1, tyre forces, mj_step2) in compiled code: one call per control period
         tyre.physics_substeps(self.n_substeps, self._model_ptr, self._data_ptr, sd, sx, xf, prm, idx, st)
         self.time_s += self.control_timestep_s
-        if not math.isfinite(qp[0] + qp[1] + qv[0] + qv[5]) or self._badqacc.number:
+        q0, q1 = qp[0:2].tolist()
+        w0, w5 = qv[0], qv[5]
+        if not math.isfinite(q0 + q1 + w0 + w5) or self._badqacc.number:
             raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")
         if self._varying_mu:
             self._update_friction()

@@ -33,6 +33,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 import numpy as np
+from numba import njit
 
 from neurodob.config import atomic_write, check_range, from_dict, load_yaml, resolve_named_file
 from neurodob.errors import ConfigError
@@ -318,6 +319,76 @@ class Road:
 # ----------------------------------------------------------------------------------------------
 # Frenet tracker
 # ----------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _centre_at(G, i, u):
+    """Exact centreline (x, y), heading, cos, sin and curvature at ``u`` [m] past grid node ``i``.
+
+    ``G`` rows: s, x, y, psi, kappa, dkappa, cos psi, sin psi (per node) -- see :class:`FrenetTracker`."""
+    p0 = G[3, i]
+    k = G[4, i]
+    c = G[5, i]
+    h = 0.5 * u
+    pm = p0 + (k + 0.5 * c * h) * h
+    p1 = p0 + (k + 0.5 * c * u) * u
+    cm, sm = math.cos(pm), math.sin(pm)
+    c1, s1 = math.cos(p1), math.sin(p1)
+    f = u / 6.0
+    return (G[1, i] + f * (G[6, i] + 4.0 * cm + c1), G[2, i] + f * (G[7, i] + 4.0 * sm + s1), p1, c1, s1, k + c * u)
+
+
+@njit(cache=True)
+def _project(G, E, i, x, y, psi, last, nmax, length):
+    """Windowed projection of (x, y) starting at grid interval ``i`` (see :meth:`FrenetTracker.update`).
+
+    ``E`` rows: dx, dy, 1/h^2, h per interval. Returns (i, s, e_y, e_psi, kappa)."""
+    t = ((x - G[1, i]) * E[0, i] + (y - G[2, i]) * E[1, i]) * E[2, i]
+    n = 0
+    if t > 1.0:
+        while t > 1.0 and i < last and n < nmax:
+            i += 1
+            n += 1
+            t = ((x - G[1, i]) * E[0, i] + (y - G[2, i]) * E[1, i]) * E[2, i]
+    elif t < 0.0:
+        while t < 0.0 and i > 0 and n < nmax:
+            i -= 1
+            n += 1
+            t = ((x - G[1, i]) * E[0, i] + (y - G[2, i]) * E[1, i]) * E[2, i]
+    h = E[3, i]
+    if t < 0.0:
+        t = 0.0
+    elif t > 1.0:
+        t = 1.0
+    u = t * h
+    # One Newton step on the exact centreline: f(u) = (p - c(u)) . T(u) = 0.
+    cx, cy, p1, c1, s1, kap = _centre_at(G, i, u)
+    ex, ey = x - cx, y - cy
+    e_lat = ey * c1 - ex * s1
+    den = 1.0 - kap * e_lat
+    if den > 0.1:  # skip near the centre of curvature, where the foot point is ill-defined
+        u += (ex * c1 + ey * s1) / den
+    s = G[0, i] + u
+    if s <= 0.0:
+        i, u, s = 0, 0.0, 0.0
+    elif s >= length:
+        i, u, s = last, E[3, last], length
+    elif u > h and i < last:
+        i += 1
+        u -= h
+        if u > E[3, i]:
+            u = E[3, i]
+        s = G[0, i] + u
+    elif u < 0.0 and i > 0:
+        i -= 1
+        u += E[3, i]
+        if u < 0.0:
+            u = 0.0
+        s = G[0, i] + u
+    cx, cy, p1, c1, s1, kap = _centre_at(G, i, u)
+    e_y = (y - cy) * c1 - (x - cx) * s1
+    e_psi = (psi - p1 + math.pi) % (2.0 * math.pi) - math.pi
+    return i, s, e_y, e_psi, kap
+
+
 class FrenetTracker:
     """Lane-relative errors of a car along a road, updated once per control step.
 
@@ -329,7 +400,7 @@ class FrenetTracker:
     Errors (Rajamani): ``e_y`` [m] lateral offset, left of the centreline positive;
     ``e_psi = wrap(psi - psi_road(s))`` [rad]; ``e_y_dot = v_y + v_x e_psi`` [m/s];
     ``e_psi_dot = r - v_x kappa(s)`` [rad/s]. ``done`` becomes True once ``s`` reaches the end of the road (within 1 um).
-    Pure-Python scalar math on lists: a few microseconds per update.
+    The projection is compiled (numba): about a microsecond per update.
     """
 
     def __init__(self, road: Road, window_m: float = 20.0):
@@ -337,19 +408,16 @@ class FrenetTracker:
         self.road = road
         self.window_m = float(window_m)
         self._S = road.s_m.tolist()
-        self._X = road.x_m.tolist()
-        self._Y = road.y_m.tolist()
-        self._P = road.psi_rad.tolist()
         self._K = road.kappa_1pm.tolist()
         self._DK = road.dkappa_1pm2.tolist()
-        self._C0 = np.cos(road.psi_rad).tolist()
-        self._S0 = np.sin(road.psi_rad).tolist()
         dx, dy = np.diff(road.x_m), np.diff(road.y_m)
-        self._DX = dx.tolist()
-        self._DY = dy.tolist()
-        self._INVH2 = (1.0 / np.maximum(dx * dx + dy * dy, 1e-30)).tolist()
         self._H = np.diff(road.s_m).tolist()
         self._last = len(self._S) - 2
+        # the same grid as float64 arrays for the compiled projection (_project): per node and per interval
+        dk = np.append(road.dkappa_1pm2, 0.0)
+        self._G = np.ascontiguousarray(np.stack([road.s_m, road.x_m, road.y_m, road.psi_rad, road.kappa_1pm, dk,
+                                                 np.cos(road.psi_rad), np.sin(road.psi_rad)]), dtype=np.float64)
+        self._E = np.ascontiguousarray(np.stack([dx, dy, 1.0 / np.maximum(dx * dx + dy * dy, 1e-30), np.diff(road.s_m)]), dtype=np.float64)
         self._max_steps = int(self.window_m / max(self._H)) + 2   # grid intervals walked per update at most
         self._length = road.length_m
         self.reset()
@@ -366,17 +434,7 @@ class FrenetTracker:
 
     def _local(self, i: int, u: float):
         """Exact centreline point, heading and curvature at ``u`` [m] past grid node ``i``."""
-        p0 = self._P[i]
-        k = self._K[i]
-        c = self._DK[i]
-        h = 0.5 * u
-        pm = p0 + (k + 0.5 * c * h) * h
-        p1 = p0 + (k + 0.5 * c * u) * u
-        cm, sm = math.cos(pm), math.sin(pm)
-        c1, s1 = math.cos(p1), math.sin(p1)
-        f = u / 6.0
-        return (self._X[i] + f * (self._C0[i] + 4.0 * cm + c1),
-                self._Y[i] + f * (self._S0[i] + 4.0 * sm + s1), p1, c1, s1, k + c * u)
+        return _centre_at(self._G, i, u)
 
     def update(self, x: float, y: float, psi: float, v_x: float, v_y: float, r: float):
         """Project the car (CG at ``x, y`` [m], yaw ``psi`` [rad], body velocities ``v_x, v_y`` [m/s],
@@ -384,55 +442,8 @@ class FrenetTracker:
 
         Returns ``(s, e_y, e_y_dot, e_psi, e_psi_dot, kappa)`` in [m, m, m/s, rad, rad/s, 1/m].
         """
-        X, Y, DX, DY, INVH2 = self._X, self._Y, self._DX, self._DY, self._INVH2
-        i = self._i
-        t = ((x - X[i]) * DX[i] + (y - Y[i]) * DY[i]) * INVH2[i]
-        n = 0
-        if t > 1.0:
-            last, nmax = self._last, self._max_steps
-            while t > 1.0 and i < last and n < nmax:
-                i += 1
-                n += 1
-                t = ((x - X[i]) * DX[i] + (y - Y[i]) * DY[i]) * INVH2[i]
-        elif t < 0.0:
-            nmax = self._max_steps
-            while t < 0.0 and i > 0 and n < nmax:
-                i -= 1
-                n += 1
-                t = ((x - X[i]) * DX[i] + (y - Y[i]) * DY[i]) * INVH2[i]
-        h = self._H[i]
-        if t < 0.0:
-            t = 0.0
-        elif t > 1.0:
-            t = 1.0
-        u = t * h
-        # One Newton step on the exact centreline: f(u) = (p - c(u)) . T(u) = 0.
-        cx, cy, p1, c1, s1, kap = self._local(i, u)
-        ex, ey = x - cx, y - cy
-        e_lat = ey * c1 - ex * s1
-        den = 1.0 - kap * e_lat
-        if den > 0.1:  # skip near the centre of curvature, where the foot point is ill-defined
-            u += (ex * c1 + ey * s1) / den
-        s = self._S[i] + u
-        if s <= 0.0:
-            i, u, s = 0, 0.0, 0.0
-        elif s >= self._length:
-            i, u, s = self._last, self._H[self._last], self._length
-        elif u > h and i < self._last:
-            i += 1
-            u -= h
-            if u > self._H[i]:
-                u = self._H[i]
-            s = self._S[i] + u
-        elif u < 0.0 and i > 0:
-            i -= 1
-            u += self._H[i]
-            if u < 0.0:
-                u = 0.0
-            s = self._S[i] + u
-        cx, cy, p1, c1, s1, kap = self._local(i, u)
-        e_y = (y - cy) * c1 - (x - cx) * s1
-        e_psi = (psi - p1 + math.pi) % (2.0 * math.pi) - math.pi
+        i, s, e_y, e_psi, kap = _project(self._G, self._E, self._i, x, y, psi, self._last, self._max_steps,
+                                          self._length)
         self._i = i
         self.s_m = s
         self.e_y_m = e_y
