@@ -3,7 +3,7 @@
 Shipped profiles live in ``neurodob/data/plants``:
 
 * ``nominal`` -- what the linear bicycle model assumes: linear tyres with constant cornering
-  stiffness, ideal steering, no relaxation length.
+  stiffness, ideal steering, no relaxation length, a stiff suspension (little body roll).
 * ``default`` -- what a real car adds: Magic Formula saturation, load sensitivity, a relaxation
   length of 0.5 m, a steering actuator with delay, lag and rate limit, roll on the suspension.
 
