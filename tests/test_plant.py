@@ -170,3 +170,15 @@ def test_road_visuals_are_in_the_scene_but_do_not_collide():
     assert any(names[i].startswith("road_asphalt") for i in road_geoms)
     assert any(names[i].startswith("road_line_left") for i in road_geoms)
     assert all(m.geom_contype[i] == 0 and m.geom_conaffinity[i] == 0 for i in road_geoms)
+
+
+def test_nominal_step_steer_rise_time_matches_the_bicycle_model():
+    from neurodob.plant_check import bicycle_yaw_step, rise_time_s, step_steer
+
+    t, r = step_steer(Plant("nominal"))
+    t_sim = rise_time_s(t, r)
+    t_bike = rise_time_s(t, bicycle_yaw_step(BicycleModel(), 0.01, t))
+    assert t_sim == pytest.approx(t_bike, rel=0.05)
+    # the default plant's steering actuator (delay, lag) makes it visibly slower
+    t_default = rise_time_s(*step_steer(Plant("default")))
+    assert t_default > 1.1 * t_bike
