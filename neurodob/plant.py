@@ -8,6 +8,7 @@ tyre forces applied between ``mj_step1`` and ``mj_step2`` at every physics step.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from neurodob import signals as S
 from neurodob import tyre
 from neurodob.errors import InputError, NeurodobError
 from neurodob.plant_config import PlantConfig, load_plant
+from neurodob.seeding import seed_sequence
 
 G = 9.81  # [m/s^2]
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
@@ -27,6 +29,7 @@ SCENE_XML = ASSET_DIR / "scene.xml"
 CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 SPRING_DESIGN_ROLL_INERTIA_RATIO = 0.30   # sprung roll inertia / yaw inertia (typical hatchback)
 SPRING_DESIGN_PITCH_INERTIA_RATIO = 1.05  # sprung pitch inertia / yaw inertia
+PREVIEW_TIME_S = 1.0                      # kappa_preview looks this far ahead at the commanded speed
 FRONT_HUB_MASS_KG = 1.0                   # part of wheel_mass_kg carried by the suspension slider
 
 
@@ -197,6 +200,7 @@ class Plant:
         self._lag_k = (1.0 - math.exp(-self.control_timestep_s / c.steering.lag_s)) if c.steering.lag_s > 0 else 1.0
         self._rate_step = c.steering.rate_limit_radps * self.control_timestep_s if c.steering.rate_limit_radps > 0 else math.inf
         self._speed_ref = c.speed.speed_mps
+        self.preview_m = PREVIEW_TIME_S * c.speed.speed_mps  # default distance of kappa_preview [m]
         self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
         self._rr_coef = c.tyre.rolling_resistance
         self._kp_speed, self._ki_speed = c.speed.kp_n_per_mps, c.speed.ki_n_per_m
@@ -244,31 +248,35 @@ class Plant:
         self.time_s = 0.0
         self._wind_force_n = 0.0
         self._setup_gusts(seed)
-        self._has_wind = bool(self._gusts) or self.cfg.wind.steady_force_n != 0.0
+        self._has_wind = self._gust_rng is not None or self.cfg.wind.steady_force_n != 0.0
         self._update_friction()
 
     def _setup_gusts(self, seed) -> None:
+        """Gust schedule: 1-cos pulses of ``gust_duration_s`` with exponential gaps of mean
+        ``gust_interval_s`` and random sign, drawn lazily (in time order) from ``seed``."""
         w = self.cfg.wind
-        self._gusts = []
-        if w.gust_force_n == 0.0:
-            return
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        rng = np.random.default_rng(ss)
-        t = float(rng.exponential(w.gust_interval_s))
-        while t < 3600.0:
-            self._gusts.append((t, float(rng.choice([-1.0, 1.0]))))
-            t += w.gust_duration_s + float(rng.exponential(w.gust_interval_s))
+        self._wind = (w.steady_force_n, w.gust_force_n, w.gust_duration_s, w.gust_interval_s)
+        self._gust_starts, self._gust_signs = [], []
+        self._gust_rng = None
+        if w.gust_force_n != 0.0:
+            self._gust_rng = np.random.default_rng(seed_sequence(seed))
+            self._next_gust_s = float(self._gust_rng.exponential(w.gust_interval_s))
 
     def wind_force_at(self, t_s: float) -> float:
         """Lateral crosswind force on the body at time ``t_s`` [N] (body +y, i.e. to the left)."""
-        w = self.cfg.wind
-        f = w.steady_force_n
-        for t0, sign in self._gusts:
-            if t0 > t_s:
-                break
-            if t_s < t0 + w.gust_duration_s:
-                f += sign * w.gust_force_n * 0.5 * (1.0 - math.cos(2 * math.pi * (t_s - t0) / w.gust_duration_s))
-        return f
+        steady, peak, dur, interval = self._wind
+        rng = self._gust_rng
+        if rng is None:
+            return steady
+        while self._next_gust_s <= t_s:  # extend the schedule as far as asked
+            self._gust_starts.append(self._next_gust_s)
+            self._gust_signs.append(float(rng.choice([-1.0, 1.0])))
+            self._next_gust_s += dur + float(rng.exponential(interval))
+        j = bisect.bisect_right(self._gust_starts, t_s) - 1  # gusts never overlap: only the last can act
+        if j >= 0 and t_s < self._gust_starts[j] + dur:
+            t0 = self._gust_starts[j]
+            return steady + self._gust_signs[j] * peak * 0.5 * (1.0 - math.cos(2 * math.pi * (t_s - t0) / dur))
+        return steady
 
     def _update_friction(self) -> None:
         """Surface friction under the car: the road's mu at the car's arc length (its segment's value),
@@ -295,11 +303,10 @@ class Plant:
         buf[self._buf_i] = u
         self._buf_i = (self._buf_i + 1) % len(buf)
         u_del = buf[self._buf_i]
-        # rate limit, then first-order lag
-        du = u_del - self._steer_target
+        # first-order lag, then the rate limit on the applied change
+        du = self._lag_k * (u_del - self._steer_target)
         step = self._rate_step
-        du = step if du > step else (-step if du < -step else du)
-        self._steer_target += self._lag_k * du
+        self._steer_target += step if du > step else (-step if du < -step else du)
         ctrl = self._ctrl
         ctrl[0] = ctrl[1] = self._steer_target
         # longitudinal: PI speed hold on the front (driven) wheels plus rolling resistance
@@ -386,8 +393,13 @@ class Plant:
     def wind_force_n(self) -> float:
         return self._wind_force_n
 
-    def observation(self, out: np.ndarray | None = None, preview_m: float = 20.0) -> np.ndarray:
-        """The signals vector (:mod:`neurodob.signals`); road terms are 0 without a road."""
+    def observation(self, out: np.ndarray | None = None, preview_m: float | None = None) -> np.ndarray:
+        """The signals vector (:mod:`neurodob.signals`); road terms are 0 without a road.
+
+        ``kappa_preview`` is the curvature ``preview_m`` [m] ahead; default :attr:`preview_m`
+        (1 s of travel at the commanded speed)."""
+        if preview_m is None:
+            preview_m = self.preview_m
         if out is None:
             out = np.zeros(S.N_OBS)
         # pose and body velocity from one quaternion evaluation (same arithmetic as pose()/body_velocity()),

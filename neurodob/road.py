@@ -37,6 +37,7 @@ from numba import njit
 
 from neurodob.config import atomic_write, check_range, from_dict, load_yaml, resolve_named_file
 from neurodob.errors import ConfigError
+from neurodob.seeding import seed_sequence
 
 __all__ = [
     "ROAD_DIR", "RoadSegment", "RoadSpec", "Road", "FrenetTracker", "RoadGeneratorParams",
@@ -107,6 +108,13 @@ class RoadSpec:
         total = sum(seg.length_m for seg in self.segments)
         if total > MAX_ROAD_LENGTH_M:
             raise ConfigError(f"segments: total length {total:g} m is out of range; allowed (0, {MAX_ROAD_LENGTH_M:g}]")
+
+    def with_friction(self, friction: float, name: str | None = None) -> "RoadSpec":
+        """The same road on a uniform surface ``friction`` (mu): per-segment overrides are dropped."""
+        import dataclasses
+
+        return dataclasses.replace(self, name=name or f"{self.name}_mu{friction:g}", friction=friction,
+                                   segments=tuple(dataclasses.replace(s, friction=None) for s in self.segments))
 
     @property
     def length_m(self) -> float:
@@ -516,7 +524,7 @@ class RoadGeneratorParams:
 
 def generate_road_spec(params: RoadGeneratorParams, seed: int | np.random.SeedSequence) -> RoadSpec:
     """A random :class:`RoadSpec` drawn from ``params``; the same seed gives the same road."""
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    ss = seed_sequence(seed)
     rng = np.random.default_rng(ss)
     segs: list[tuple[float, float, float]] = []   # (length, k_start, k_end)
     if params.start_straight_m > 0:

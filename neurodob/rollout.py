@@ -14,6 +14,7 @@ import numpy as np
 
 from neurodob import signals as S
 from neurodob.plant import Plant, PlantDivergence
+from neurodob.seeding import seed_sequence
 
 OFF_ROAD_FACTOR = 2.0  # |e_y| beyond this many lane widths ends the run ("off_road")
 
@@ -102,7 +103,7 @@ def rollout(controller, road=None, plant="default", duration_s: float | None = N
         plant = Plant(plant, road=road)
     road = plant.road
     shadow = dict(shadow)
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    ss = seed_sequence(seed)
     s_plant, s_ctrl, *s_shadow = ss.spawn(2 + len(shadow))
     plant.reset(seed=s_plant)
     controller.reset(road, s_ctrl)
@@ -115,7 +116,7 @@ def rollout(controller, road=None, plant="default", duration_s: float | None = N
         duration_s = road.length_m / plant.cfg.speed.speed_mps
     n = int(round(duration_s / dt))
     if preview_m is None:
-        preview_m = plant.cfg.speed.speed_mps * 1.0
+        preview_m = plant.preview_m
     obs_log = np.zeros((n, S.N_OBS))
     cmd_log = np.zeros(n)
     tyre_log = np.zeros((n, 5, 4))

@@ -37,6 +37,7 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 from neurodob.config import check_range, from_dict, load_yaml, to_dict
 from neurodob.errors import ConfigError, InputError, NeurodobError
 from neurodob.parallel import THREAD_VARS, init_worker, one_thread
+from neurodob.plant_config import KMH
 
 __all__ = ["ControllerEntry", "SweepConfig", "RunSpec", "load_sweep_config", "sweep_config_from_dict",
            "validate", "expand", "run_one", "run_sweep", "read_results", "summarise", "write_summary",
@@ -44,7 +45,6 @@ __all__ = ["ControllerEntry", "SweepConfig", "RunSpec", "load_sweep_config", "sw
 
 EXECUTORS = ("serial", "process", "ray")
 RESULTS_FILE = "results.jsonl"
-KMH = 1.0 / 3.6
 SUMMARY_METRICS = ("rmse_e_y_m", "max_abs_e_y_m", "rmse_e_psi_rad", "rmse_steer_rad", "rms_steer_rate_radps",
                    "rmse_steer_vs_driver_rad")
 GROUP_KEYS = ("controller", "road", "driver", "plant", "speed_kmh", "friction", "seed")
@@ -310,8 +310,6 @@ def run_one(spec: RunSpec) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     rec = {"run_id": spec.run_id, "spec": dataclasses.asdict(spec)}
     try:
-        import dataclasses as dc
-
         from neurodob.controllers import make_controller
         from neurodob.plant_config import load_plant
         from neurodob.road import load_road
@@ -320,7 +318,7 @@ def run_one(spec: RunSpec) -> dict:
         cfg = load_plant(spec.plant).replace(**{"speed.speed_mps": spec.speed_kmh * KMH})
         road = load_road(spec.road)
         if spec.friction is not None:
-            road = load_road(dc.replace(road.spec, friction=spec.friction))
+            road = load_road(road.spec.with_friction(spec.friction, name=road.name))
         plant = _plant_for(cfg, road)
         ctrl = make_controller(spec.controller_name, plant=cfg, driver=spec.driver, model=spec.model,
                                **json.loads(spec.options_json))

@@ -45,12 +45,12 @@ from dm_env import specs
 
 from neurodob import signals as S
 from neurodob.errors import InputError
-from neurodob.plant import Plant, PlantDivergence
+from neurodob.plant import PREVIEW_TIME_S, Plant, PlantDivergence
 from neurodob.plant_config import KMH, PlantConfig, load_plant
 from neurodob.road import Road, RoadGeneratorParams, RoadSpec, generate_road, load_road
 
 _CONTROL_TIMESTEP = 0.01          # [s]; the plant's simulation.control_timestep_s must agree
-_DEFAULT_PREVIEW_S = 1.0          # curvature preview ahead of the car [s of travel]
+_DEFAULT_PREVIEW_S = PREVIEW_TIME_S  # curvature preview ahead of the car [s of travel]
 _REWARD_E_Y_M = 0.5               # reward 0.1 at this lateral error [m]
 _REWARD_E_PSI_RAD = 0.1           # and at this heading error [rad]
 _LN10 = math.log(10.0)
@@ -123,11 +123,7 @@ def random_road(time_limit=None, random=None, environment_kwargs=None, plant="de
 def low_friction(time_limit=None, random=None, environment_kwargs=None, plant="default",
                  friction: float = LOW_FRICTION_MU, **task_kwargs):
     """map2 on a low-grip surface: road friction mu = 0.4 (the surface mu the tyres see)."""
-    import dataclasses
-
-    spec = load_road("map2").spec
-    spec = dataclasses.replace(spec, name=f"map2_mu{friction:g}", friction=friction,
-                               segments=tuple(dataclasses.replace(s, friction=None) for s in spec.segments))
+    spec = load_road("map2").spec.with_friction(friction)
     return _make_env(spec, _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 

@@ -182,3 +182,52 @@ def test_nominal_step_steer_rise_time_matches_the_bicycle_model():
     # the default plant's steering actuator (delay, lag) makes it visibly slower
     t_default = rise_time_s(*step_steer(Plant("default")))
     assert t_default > 1.1 * t_bike
+
+
+def test_steering_actuator_delay_lag_and_rate_limit():
+    """A large steer step: nothing moves for the delay, then the applied angle rises at exactly the
+    rate limit (lag first, then the limit on the applied change), then settles like the lag."""
+    cfg = load_plant("default")
+    st = cfg.steering
+    plant = Plant(cfg)
+    target = []
+    for _ in range(200):
+        plant.step(0.3)
+        target.append(plant._steer_target)
+    target = np.array(target)
+    n_delay = int(round(st.delay_s / 0.01))
+    assert np.all(target[:n_delay] == 0.0) and target[n_delay] > 0.0
+    rate = np.diff(target) / 0.01
+    assert rate.max() == pytest.approx(st.rate_limit_radps, rel=1e-9)
+    assert np.all(rate <= st.rate_limit_radps * (1 + 1e-9))
+    assert target[-1] == pytest.approx(0.3, abs=1e-3)
+    # the servo follows the target: the wheels reach it within a few milliseconds
+    assert plant.steer_applied_rad() == pytest.approx(target[-1], abs=2e-3)
+
+
+def test_a_reused_plant_resets_to_the_same_numbers():
+    cfg = load_plant("default").replace(**{"wind.gust_force_n": 800.0, "wind.gust_interval_s": 1.0})
+
+    def run(plant, seed):
+        plant.reset(seed=seed)
+        out = []
+        for k in range(200):
+            plant.step(0.01 * math.sin(0.03 * k))
+            out.append(plant.data.qpos.copy())
+        return np.array(out)
+
+    fresh = run(Plant(cfg, seed=5), 5)
+    reused = Plant(cfg, seed=1)
+    run(reused, 2)
+    assert np.array_equal(run(reused, 5), fresh)
+    # no seed means seed 0, never fresh entropy
+    assert np.array_equal(run(reused, None), run(reused, None))
+    assert np.array_equal(run(reused, None), run(reused, 0))
+
+
+def test_gusts_continue_beyond_an_hour():
+    cfg = load_plant("default").replace(**{"wind.gust_force_n": 500.0, "wind.gust_interval_s": 5.0})
+    plant = Plant(cfg, seed=0)
+    late = [plant.wind_force_at(t) for t in np.arange(4000.0, 4200.0, 0.1)]
+    assert max(abs(f) for f in late) > 400.0
+    assert all(abs(f) <= 500.0 + 1e-9 for f in late)

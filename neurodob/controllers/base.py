@@ -11,6 +11,8 @@ import abc
 
 import numpy as np
 
+from neurodob.seeding import seed_sequence  # noqa: F401  (re-exported for controllers)
+
 __all__ = ["Controller", "seed_sequence"]
 
 
@@ -31,8 +33,3 @@ class Controller(abc.ABC):
         return f"<{type(self).__name__} {self.name!r}>"
 
 
-def seed_sequence(seed: "int | np.random.SeedSequence | None") -> np.random.SeedSequence:
-    """One integer (or an existing sequence, or None = 0) -> :class:`numpy.random.SeedSequence`."""
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    return np.random.SeedSequence(0 if seed is None else int(seed))

@@ -28,11 +28,10 @@ __all__ = ["LQRController", "LQRFeedforwardController", "feedforward_coefficient
 
 def feedforward_coefficients(model: BicycleModel, k3: float) -> tuple[float, float]:
     """``(c0, c2)`` with delta_ff = (c0 + c2 V_x^2) kappa  ([m], [s^2/m]); k3 the e_psi gain [-]."""
-    m, lf, lr, caf, car = model.mass_kg, model.lf_m, model.lr_m, model.caf_npr, model.car_npr
+    m, lf, lr, car = model.mass_kg, model.lf_m, model.lr_m, model.car_npr
     L = model.wheelbase_m
-    k_v = lr * m / (2 * caf * L) - lf * m / (2 * car * L)       # = K_us [rad/(m/s^2)]
     c0 = L - k3 * lr
-    c2 = k_v + k3 * lf * m / (2 * car * L)
+    c2 = model.understeer_gradient + k3 * lf * m / (2 * car * L)  # K_v of Rajamani = K_us
     return float(c0), float(c2)
 
 

@@ -154,8 +154,6 @@ class NeuroDOBController(Controller):
             else:
                 self._src.append((j, idx))
         self._buf = net.input_buffer
-        self._obs_idx = np.array([i for _, i in self._src], dtype=np.intp)
-        self._dst_idx = np.array([j for j, _ in self._src], dtype=np.intp)
         self._contiguous = len(self._src) == 4 and all(j == i == k for k, (j, i) in enumerate(self._src))
         self.last_delta_c = 0.0
         self.last_delta_lqr = 0.0
@@ -189,12 +187,14 @@ class NeuroDOBController(Controller):
 
     def step(self, obs: np.ndarray) -> float:
         """Commanded road-wheel angle [rad] for one observation (``neurodob.signals`` layout)."""
-        u = -(self._k0 * obs[0] + self._k1 * obs[1] + self._k2 * obs[2] + self._k3 * obs[3])
+        o = obs.tolist()  # python floats: faster than numpy scalars, same IEEE arithmetic
+        u = -(self._k0 * o[0] + self._k1 * o[1] + self._k2 * o[2] + self._k3 * o[3])
         buf = self._buf
         if self._contiguous:
-            buf[:4] = obs[:4]
+            buf[:4] = o[:4]
         else:
-            buf[self._dst_idx] = obs[self._obs_idx]
+            for j, i in self._src:
+                buf[j] = o[i]
         if self._lqr_pos >= 0:
             buf[self._lqr_pos] = u
         dc = self.net.run()
