@@ -27,8 +27,15 @@ COMMANDS = {
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line (the usage block is one ``--help`` away), exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="neurodob", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="neurodob", description=__doc__.splitlines()[0])
     from neurodob import __version__
     parser.add_argument("--version", action="version", version=f"neurodob {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -197,9 +197,10 @@ def load_plant(spec: "str | PlantConfig | None" = None) -> PlantConfig:
         return spec
     path = resolve_named_file(spec or "default", PLANT_DIR, "plant")
     data = load_yaml(path)
-    if data is None:
-        data = {}
     from neurodob.errors import ConfigError
+
+    if data is None:
+        raise ConfigError(f"{path}: empty plant file (write at least `name: ...`, or use a built-in profile)")
     try:
         return from_dict(PlantConfig, data)
     except ConfigError as exc:

@@ -1,6 +1,7 @@
 """``neurodob reproduce``: the paper end to end, in an open testbed.
 
-1. collect 100 s of D0 driving on map1 and on map3 (the paper's CarSim embedded driver);
+1. collect 100 s of D0 driving on map1 and on map3 (the paper's CarSim embedded driver), and 100 s
+   of every driver profile on map1 and map2 for the personalisation;
 2. train NeuroDOB on the map1 data (Cases 1 and 2) and on the map3 data (Case 3), once per seed;
 3. evaluate closed loop per case: plain LQR, LQR+NeuroDOB and the driver (the paper's comparison)
    and the baselines the paper leaves out: LQR+FF, LQR+DOB, LQR+FF+DOB;
@@ -51,7 +52,7 @@ class ReproduceConfig:
     base_seed: int = 0
     plant: str = "default"
     driver: str = "D0"
-    collect_duration_s: float | None = None   # None: the whole road (about 100 s)
+    collect_duration_s: float | None = 100.0  # the paper's 100 s of driver data per road (None: whole road)
     eval_duration_s: float | None = None
     max_epochs: int = 1000
     drivers: tuple = DRIVERS

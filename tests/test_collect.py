@@ -49,3 +49,16 @@ def test_collect_rejects_bad_input(tmp_path, capsys):
     assert main(["collect", "--road", "map2", "--duration", "-3", "--out", str(tmp_path / "x.npz")]) != 0
     assert "--duration" in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_usage_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", "--road", "map2", "--controller", "lqr", "--duration", "abc"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--duration" in err
+
+
+def test_model_for_a_classical_controller_is_refused(capsys):
+    assert main(["evaluate", "--road", "map2", "--controller", "lqr", "--model", "x.pt"]) == 2
+    assert "--model applies only to --controller neurodob" in capsys.readouterr().err

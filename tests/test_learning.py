@@ -211,6 +211,14 @@ def test_bad_checkpoint_fails_with_one_line(tmp_path, trained, kind):
     assert str(p) in single_line(ei)
 
 
+def test_checkpoint_with_zero_input_std_is_refused(tmp_path, trained):
+    from neurodob.learning.runtime import FoldedMLP
+
+    bad = {**trained, "input_std": [0.0] + list(trained["input_std"])[1:]}
+    with pytest.raises(InputError, match="normalisation is invalid"):
+        FoldedMLP.from_checkpoint(bad)
+
+
 # ---------------------------------------------------------------- runtime
 def _torch_eval(ck, X):
     model = T.build_model(ck)

@@ -231,3 +231,10 @@ def test_gusts_continue_beyond_an_hour():
     late = [plant.wind_force_at(t) for t in np.arange(4000.0, 4200.0, 0.1)]
     assert max(abs(f) for f in late) > 400.0
     assert all(abs(f) <= 500.0 + 1e-9 for f in late)
+
+
+def test_empty_plant_file_is_refused(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("")
+    with pytest.raises(ConfigError, match="empty plant file"):
+        load_plant(str(path))

@@ -69,6 +69,10 @@ def run(args) -> int:
     """Entry point of ``neurodob evaluate``."""
     import json
 
+    from neurodob.errors import ConfigError
+
+    if args.model is not None and args.controller != "neurodob":
+        raise ConfigError(f"--model applies only to --controller neurodob, not {args.controller!r}")
     res = evaluate(args.road, args.controller, driver=args.driver, model=args.model, plant=args.plant,
                    duration_s=args.duration, seed=args.seed)
     print(json.dumps(res, indent=2, sort_keys=True) if args.json else format_metrics(res))

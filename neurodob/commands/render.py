@@ -55,8 +55,8 @@ def run(args) -> int:
     road = load_road(args.road)
     plant = Plant(cfg, road)
     trajs, labels = [], []
-    for name in names:
-        ctrl = make_controller(name, plant=cfg, driver=args.driver, model=args.model)
+    ctrls = [make_controller(name, plant=cfg, driver=args.driver, model=args.model) for name in names]  # all names checked first
+    for name, ctrl in zip(names, ctrls):
         tr = rollout(ctrl, plant=plant, duration_s=args.duration, seed=args.seed)
         m = trajectory_metrics(tr)
         print(f"{name:12s} rmse_e_y {m['rmse_e_y_m']:.4f} m  max_e_y {m['max_abs_e_y_m']:.4f} m  "

@@ -85,6 +85,10 @@ class FoldedMLP:
             raise InputError(f"checkpoint state_dict lacks {exc.args[0]!r}") from None
         mu = np.asarray(ckpt["input_mean"], float)
         sig = np.asarray(ckpt["input_std"], float)
+        if not (np.all(np.isfinite(sig)) and np.all(sig > 0) and np.all(np.isfinite(mu))
+                and math.isfinite(float(ckpt["target_std"])) and float(ckpt["target_std"]) > 0):
+            raise InputError("checkpoint normalisation is invalid: input_std and target_std must be finite "
+                             "and > 0, input_mean finite")
         if Ws[0].shape[1] != len(mu):
             raise InputError(f"checkpoint first layer takes {Ws[0].shape[1]} inputs but lists {len(mu)} features")
         W0 = Ws[0]
