@@ -238,3 +238,24 @@ def test_empty_plant_file_is_refused(tmp_path):
     path.write_text("")
     with pytest.raises(ConfigError, match="empty plant file"):
         load_plant(str(path))
+
+
+@pytest.mark.parametrize("road, nonlinear", [("map1", True), ("map2", False)])
+def test_map1_reaches_the_tyres_nonlinear_range_and_map2_does_not(road, nonlinear):
+    """Axle lateral force against the bicycle model's linear 2 C alpha over a D0 drive of the road."""
+    from neurodob.controllers import make_controller
+    from neurodob.rollout import rollout
+
+    plant = Plant("default", road=road)
+    tr = rollout(make_controller("driver", plant=plant.cfg), plant=plant, seed=0, record_qpos=False)
+    alpha, fy = tr.tyre[:, 0], tr.tyre[:, 1]
+    c0 = np.array([118800.0, 118800.0, 165300.0, 165300.0])
+    worst = 0.0
+    for axle in (slice(0, 2), slice(2, 4)):
+        f_lin = (c0[axle] * alpha[:, axle]).sum(1)
+        loaded = np.abs(f_lin) > 500.0
+        worst = max(worst, float(np.max(1.0 - fy[loaded][:, axle].sum(1) / f_lin[loaded])))
+    if nonlinear:
+        assert worst > 0.10  # saturation and load transfer cost more than 10 % somewhere
+    else:
+        assert worst < 0.03  # linear range throughout
