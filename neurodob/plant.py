@@ -158,7 +158,6 @@ class Plant:
         self.model = build_model(self.cfg, road)
         self.data = mujoco.MjData(self.model)
         self._bind_views()
-        tyre.warm_up()
         m = self.model
         c = self.cfg
         self.n_substeps = c.simulation.n_substeps

@@ -140,11 +140,3 @@ def physics_substeps(n, model_ptr, data_ptr, sensordata, site_xmat, xfrc, prm, i
         _mj_step1(model_ptr, data_ptr)
         tyre_step(sensordata, site_xmat, xfrc, prm, idx, st)
         _mj_step2(model_ptr, data_ptr)
-
-
-def warm_up() -> None:
-    """Compile (or load from cache) the kernel once, outside any timed loop."""
-    prm = np.zeros(N_PRM)
-    prm[P_FZ0:P_FZ0 + 4] = 1.0
-    idx = np.concatenate([np.arange(4) * 3, np.arange(4) + 12, np.arange(4), np.arange(4)]).astype(np.int64)
-    tyre_step(np.zeros(16), np.eye(3).reshape(1, 9).repeat(4, 0), np.zeros((4, 6)), prm, idx, np.zeros((5, 4)))
