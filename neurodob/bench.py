@@ -6,7 +6,7 @@
 * :meth:`Plant.step` with its tyre model and actuator (per physics step), and with the road projection;
 * closed-loop control steps/s of LQR and LQR+NeuroDOB through the lean runner
   (:func:`neurodob.rollout.rollout`) and through the dm_control environment (``tasks.load``);
-* NeuroDOB inference per step: the folded numpy runtime against torch eager at batch 1;
+* NeuroDOB inference per step: the folded, compiled runtime against torch eager at batch 1;
 * training seconds per epoch on ~50k samples (synthetic data: the cost does not depend on the values);
 * render frames/s at 640x480 and MP4 encoding frames/s;
 * process-pool speedup on 2 workers against serial for a small sweep, and Ray's per-task overhead.
@@ -572,7 +572,7 @@ _ROWS = (
     ("  real-time factor (1 core)", "realtime_factor_neurodob", "x real time", None, None),
     ("dm_control env, LQR", "dm_control_lqr_control_steps_per_s", "control steps/s", "dm_control_lqr_overhead_ratio", "x floor"),
     ("dm_control env, LQR+NeuroDOB", "dm_control_neurodob_control_steps_per_s", "control steps/s", "dm_control_neurodob_overhead_ratio", "x floor"),
-    ("NeuroDOB step (numpy runtime)", "neurodob_inference_us", "us/step", "neurodob_mlp_run_us", "us MLP only"),
+    ("NeuroDOB step (folded runtime)", "neurodob_inference_us", "us/step", "neurodob_mlp_run_us", "us MLP only"),
     ("NeuroDOB torch eager, batch 1", "torch_eager_batch1_us", "us/step", "torch_over_runtime", "x runtime"),
     ("training, ~50k samples", "training_s_per_epoch", "s/epoch", "training_rows", "train rows"),
     ("render 640x480", "render_fps", "frames/s", None, None),

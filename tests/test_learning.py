@@ -441,3 +441,14 @@ def test_interrupted_train_leaves_no_output(tmp_path, data_file, monkeypatch):
     monkeypatch.setattr(torch, "save", partial_save)
     assert cli.main(["train", "--data", str(data_file), "--out", str(out), "--epochs", "1", "--quiet"]) == 130
     assert os.listdir(tmp_path) == []
+
+
+def test_runtime_tanh_is_accurate_everywhere():
+    from neurodob.learning.runtime import _tanh_inplace
+
+    z = np.concatenate([np.linspace(-30.0, 30.0, 600001), [0.0, 1e-300, -1e-12, 7.9053111, 8.0, 1e300, -1e300]])
+    approx = z.copy()
+    _tanh_inplace(approx)
+    assert np.max(np.abs(approx - np.tanh(z))) < 3e-7
+    assert np.all(np.abs(approx) <= 1.0)
+    assert approx[600001] == 0.0

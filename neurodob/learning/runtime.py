@@ -8,10 +8,11 @@
   ``b1'' = b1' - W1' (mu / sigma)``;
 * target de-standardisation ``y = sigma_t z + mu_t`` into the last layer.
 
-Dropout is the identity in eval mode. The forward pass is float64 numpy with preallocated buffers
-(``np.dot(..., out=)``, ``np.tanh(..., out=)``). Biases ride in the matrices: every buffer carries a
-trailing constant unit whose pre-activation is 40 (``tanh(40) == 1.0`` exactly in float64), so each
-hidden layer costs one ``dot`` and one ``tanh``.
+Dropout is the identity in eval mode. One evaluation in the control loop (:meth:`FoldedMLP.run`) is
+one call of a compiled (numba) kernel on float64 weights padded to one width, with tanh as a
+rational approximation (the one Eigen uses for float32: max abs error 2.6e-7, below the float32
+precision the network was trained in); nine numpy calls per evaluation cost ~8 us, the kernel ~4 us.
+:meth:`FoldedMLP.batch` evaluates many rows with numpy matrix products and the same tanh.
 """
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ import math
 from typing import Sequence
 
 import numpy as np
+
+from numba import njit
 
 from neurodob import signals
 from neurodob.controllers.base import Controller
@@ -30,7 +33,51 @@ __all__ = ["FoldedMLP", "NeuroDOBController", "FEATURE_OBS_INDEX"]
 FEATURE_OBS_INDEX = {"e_y": signals.E_Y, "e_y_dot": signals.E_Y_DOT, "e_psi": signals.E_PSI,
                      "e_psi_dot": signals.E_PSI_DOT, "kappa": signals.KAPPA,
                      "kappa_preview": signals.KAPPA_PREVIEW, "speed": signals.SPEED, "delta_lqr": None}
-_BIAS_PRE = 40.0  # tanh(40.0) == 1.0 in float64
+_TANH_CLAMP = 7.90531110763549805  # beyond this the rational tanh is 1 to float32 precision
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _tanh(x):
+    """tanh by a rational approximation (Eigen's float32 kernel): |error| < 3e-7 on all of R."""
+    x = min(max(x, -_TANH_CLAMP), _TANH_CLAMP)
+    x2 = x * x
+    p = ((((((-2.76076847742355e-16 * x2 + 2.00018790482477e-13) * x2 - 8.60467152213735e-11) * x2
+            + 5.12229709037114e-08) * x2 + 1.48572235717979e-05) * x2 + 6.37261928875436e-04) * x2
+         + 4.89352455891786e-03) * x
+    q = ((1.19825839466702e-06 * x2 + 1.18534705686654e-04) * x2 + 2.26843463243900e-03) * x2 + 4.89352518554385e-03
+    return p / q
+
+
+@njit(cache=True, fastmath=True)
+def _tanh_inplace(z):
+    """:func:`_tanh` on every element of the 1-D array ``z``."""
+    for k in range(z.shape[0]):
+        z[k] = _tanh(z[k])
+
+
+@njit(cache=True, fastmath=True)
+def _forward(x, W, b, w_out, b_out, h, z):
+    """MLP on one input ``x`` (n_in): hidden layers ``W[l]`` (width x width, [out, in], zero-padded),
+    biases ``b[l]``, linear output ``w_out . h + b_out``; ``h``, ``z`` are work buffers (width)."""
+    width = W.shape[1]
+    n_in = x.shape[0]
+    for j in range(width):
+        acc = b[0, j]
+        for i in range(n_in):
+            acc += W[0, j, i] * x[i]
+        h[j] = _tanh(acc)
+    for layer in range(1, W.shape[0]):
+        for j in range(width):
+            acc = b[layer, j]
+            for i in range(width):
+                acc += W[layer, j, i] * h[i]
+            z[j] = acc
+        for j in range(width):
+            h[j] = _tanh(z[j])
+    y = b_out
+    for i in range(width):
+        y += w_out[i] * h[i]
+    return y
 
 
 class FoldedMLP:
@@ -39,27 +86,20 @@ class FoldedMLP:
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], features: Sequence[str]):
         self.features = tuple(features)
         self.n_in = weights[0].shape[1]
-        # augmented transposed matrices: layer l maps [h, 1] (n+1) -> [z, 1] (m+1)
-        self._mats = []
-        last = len(weights) - 1
-        for i, (W, b) in enumerate(zip(weights, biases)):
-            m, n = W.shape
-            if i == last:
-                M = np.zeros((n + 1, m))
-                M[:n] = W.T
-                M[n] = b
-            else:
-                M = np.zeros((n + 1, m + 1))
-                M[:n, :m] = W.T
-                M[n, :m] = b
-                M[n, m] = _BIAS_PRE
-            self._mats.append(np.ascontiguousarray(M))
-        self._hidden = self._mats[:-1]
-        self._out_mat = self._mats[-1]
-        self._x = np.zeros(self.n_in + 1)
-        self._x[-1] = 1.0
-        self._bufs = [np.zeros(M.shape[1]) for M in self._hidden]
-        self._ybuf = np.zeros(1)
+        # hidden layers padded to one width (padded units stay 0: tanh(0) = 0, zero outgoing weights)
+        hidden = list(zip(weights[:-1], biases[:-1]))
+        width = max([self.n_in] + [W.shape[0] for W, _ in hidden])
+        self._W = np.zeros((len(hidden), width, width))
+        self._b = np.zeros((len(hidden), width))
+        for layer, (W, b) in enumerate(hidden):
+            self._W[layer, :W.shape[0], :W.shape[1]] = W
+            self._b[layer, :W.shape[0]] = b
+        self._w_out = np.zeros(width)
+        self._w_out[:weights[-1].shape[1]] = weights[-1][0]
+        self._b_out = float(biases[-1][0])
+        self._x = np.zeros(self.n_in)
+        self._h = np.zeros(width)
+        self._z = np.zeros(width)
         self.weights = [np.array(W) for W in weights]
         self.biases = [np.array(b) for b in biases]
 
@@ -101,30 +141,24 @@ class FoldedMLP:
 
     @property
     def input_buffer(self) -> np.ndarray:
-        """View of the first ``n_in`` entries of the input buffer: fill it, then call :meth:`run`."""
-        return self._x[:self.n_in]
+        """The input vector (``n_in`` raw features, :attr:`features` order): fill it, then call :meth:`run`."""
+        return self._x
 
     def run(self) -> float:
         """Evaluate on the current contents of :attr:`input_buffer`; returns delta_c [rad]."""
-        h = self._x
-        dot, tanh = np.dot, np.tanh
-        for M, buf in zip(self._hidden, self._bufs):
-            dot(h, M, out=buf)
-            tanh(buf, out=buf)
-            h = buf
-        dot(h, self._out_mat, out=self._ybuf)
-        return float(self._ybuf[0])
+        return _forward(self._x, self._W, self._b, self._w_out, self._b_out, self._h, self._z)
 
     def __call__(self, x: Sequence[float]) -> float:
         """delta_c [rad] of one raw feature vector (in :attr:`features` order)."""
-        self._x[:self.n_in] = x
+        self._x[:] = x
         return self.run()
 
     def batch(self, X: np.ndarray) -> np.ndarray:
-        """delta_c [rad] for every row of ``X`` (n x n_in), vectorised."""
+        """delta_c [rad] for every row of ``X`` (n x n_in), vectorised (same tanh as :meth:`run`)."""
         h = np.asarray(X, dtype=np.float64)
         for W, b in zip(self.weights[:-1], self.biases[:-1]):
-            h = np.tanh(h @ W.T + b)
+            h = np.ascontiguousarray(h @ W.T + b)
+            _tanh_inplace(h.reshape(-1))
         return (h @ self.weights[-1].T + self.biases[-1])[:, 0]
 
 
