@@ -274,7 +274,7 @@ def _pool_sweep_config(quick: bool):
     from neurodob.sweep import sweep_config_from_dict
 
     return sweep_config_from_dict({"name": "bench", "roads": [ROAD], "controllers": ["lqr", "lqr-ff"],
-                                   "seeds": [0, 1] if quick else [0, 1, 2, 3],
+                                   "seeds": [0, 1] if quick else list(range(8)),  # 16 runs: start-up amortised
                                    "duration_s": 4.0 if quick else 60.0})
 
 
