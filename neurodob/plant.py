@@ -279,7 +279,8 @@ class Plant:
 
     def _update_friction(self) -> None:
         """Surface friction under the car: the road's mu at the car's arc length (its segment's value),
-        or the plant's ``tyre.friction`` on open ground."""
+        or the plant's ``tyre.friction`` on open ground. The arc length is the one of the last
+        :meth:`observation` (the projection runs there), i.e. one control period (~0.14 m) late."""
         if self.road is None:
             self._mu[:] = self.cfg.tyre.friction
         else:
