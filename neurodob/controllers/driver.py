@@ -9,7 +9,10 @@ internal model of the car's steady yaw gain:
                travel (heading psi plus sideslip atan(v_y / V_x))
     c_i      = 2 sin(alpha) / l_d          curvature of the arc through the car to point i [1/m]
     c        = (1 - w_near) c_far + w_near c_near
-    c        = (1 - w_ff) c + w_ff kappa(s + V_x T_ff)       optional curvature feed-forward blend
+    c        = c - w_ff c_road + w_ff kappa(s + V_x T_ff)    optional curvature feed-forward: a share
+               w_ff of the curve is taken from the curvature ahead, and the preview then corrects only
+               the car's deviation from the road (c_road: the same preview arc drawn from the road's
+               own point at the car's station)
     delta_0  = gain (L + K_us V_x^2) c                        demanded road-wheel angle [rad]
 
 On a constant-radius curve every preview point lies on the arc the car is on, so c = kappa and with

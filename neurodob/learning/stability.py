@@ -38,9 +38,10 @@ continuous, increasing in eps1 (class K for eps2 = 0) and 0 at (0, 0).
 
 Reachable-set (l1 impulse-response) bound -- tighter, labelled separately
 ------------------------------------------------------------------------
-``x[k] = Phi_cl^k x0 + sum_j Phi_cl^j Xi[k-1-j]`` and the triangle inequality give, exactly for
-the worst sign sequences, ``limsup |x| <= eps1 sum_j ||Phi_cl^j Gamma|| + eps2 sum_j ||Phi_cl^j Gamma2||``
-and per state ``limsup |x_i| <= eps1 sum_j |(Phi_cl^j Gamma)_i| + eps2 sum_j |(Phi_cl^j Gamma2)_i|``.
+``x[k] = Phi_cl^k x0 + sum_j Phi_cl^j Xi[k-1-j]`` and the triangle inequality give
+``limsup |x| <= eps1 sum_j ||Phi_cl^j Gamma|| + eps2 sum_j ||Phi_cl^j Gamma2||`` and per state
+``limsup |x_i| <= eps1 sum_j |(Phi_cl^j Gamma)_i| + eps2 sum_j |(Phi_cl^j Gamma2)_i|``; the per-state
+sums are attained by the worst sign sequences (exact), the norm bound is an upper bound.
 The sums are truncated at N with ``||Phi_cl^N|| < 1e-12`` and the tail bounded by
 ``S <= S_N / (1 - ||Phi_cl^N||)``.
 """

@@ -19,8 +19,8 @@ epoch. Training runs with one thread and ``torch.use_deterministic_algorithms(Tr
 same seed and data give bit-identical weights on the same machine and torch build.
 
 epsilon1 (Theorem 1's bound |delta_c| <= epsilon1): unless ``epsilon1_rad`` is given, it is
-``epsilon1_margin`` (1.2) times the largest |delta_c| among the cleaned training targets (all files,
-after outlier removal): the runtime clamp then never cuts what the driver actually did.
+``epsilon1_margin`` (1.2) times the largest |delta_c| among all cleaned rows (all files, training and
+validation rows, after outlier removal): the runtime clamp then never cuts what the driver actually did.
 
 Checkpoint: a plain dict of tensors and primitives (loads with ``torch.load(weights_only=True)``)::
 
