@@ -300,31 +300,37 @@ def comparison_frames(trajectories, labels, model: mujoco.MjModel, camera: str =
     tile_h = _even(height)
     stats = stats if stats is not None else {}
     stats.update(frames=0, render_wall_s=0.0, renders=0)
-    with OffscreenRenderer(model, tile_w, tile_h) as rnd:
-        for i in idx:
-            t0 = time.perf_counter()
-            rows = [min(i, len(tr) - 1) for tr in trajectories]
-            texts = []
-            for k, (tr, lab, r) in enumerate(zip(trajectories, labels, rows)):
-                ended = " (ended: %s)" % tr.info.get("termination") if i >= len(tr) else ""
-                texts.append((f"{lab}  e_y {tr.obs[r, S.E_Y]:+.3f} m{ended}", LABEL_RGB[k]))
-            t_s = trajectories[0].obs[rows[0], S.TIME]
-            if layout == "side":
-                tiles = []
-                for k, (tr, r) in enumerate(zip(trajectories, rows)):
-                    img = rnd.render_qpos(tr.qpos[r], camera)
-                    lines = [texts[k]] + ([(f"t {t_s:5.1f} s", (235, 235, 235))] if k == 0 else [])
-                    tiles.append(draw_labels(img, lines))
-                frame = np.concatenate(tiles, axis=1) if n > 1 else tiles[0]
-                stats["renders"] += n
-            else:
-                extra = [(tr.qpos[r], GHOST_RGBA[k - 1]) for k, (tr, r) in enumerate(zip(trajectories, rows)) if k]
-                img = rnd.render_qpos(trajectories[0].qpos[rows[0]], camera, extra)
-                frame = draw_labels(img, texts + [(f"t {t_s:5.1f} s", (235, 235, 235))])
-                stats["renders"] += 1
-            stats["render_wall_s"] += time.perf_counter() - t0
-            stats["frames"] += 1
-            yield frame
+    body_geom = model.geom("body_lower").id
+    body_rgba = model.geom_rgba[body_geom].copy()
+    try:
+        with OffscreenRenderer(model, tile_w, tile_h) as rnd:
+            for i in idx:
+                t0 = time.perf_counter()
+                rows = [min(i, len(tr) - 1) for tr in trajectories]
+                texts = []
+                for k, (tr, lab, r) in enumerate(zip(trajectories, labels, rows)):
+                    ended = " (ended: %s)" % tr.info.get("termination") if i >= len(tr) else ""
+                    texts.append((f"{lab}  e_y {tr.obs[r, S.E_Y]:+.3f} m{ended}", LABEL_RGB[k]))
+                t_s = trajectories[0].obs[rows[0], S.TIME]
+                if layout == "side":
+                    tiles = []
+                    for k, (tr, r) in enumerate(zip(trajectories, rows)):
+                        model.geom_rgba[body_geom, :3] = np.array(LABEL_RGB[k]) / 255.0  # car k in its label colour
+                        img = rnd.render_qpos(tr.qpos[r], camera)
+                        lines = [texts[k]] + ([(f"t {t_s:5.1f} s", (235, 235, 235))] if k == 0 else [])
+                        tiles.append(draw_labels(img, lines))
+                    frame = np.concatenate(tiles, axis=1) if n > 1 else tiles[0]
+                    stats["renders"] += n
+                else:
+                    extra = [(tr.qpos[r], GHOST_RGBA[k - 1]) for k, (tr, r) in enumerate(zip(trajectories, rows)) if k]
+                    img = rnd.render_qpos(trajectories[0].qpos[rows[0]], camera, extra)
+                    frame = draw_labels(img, texts + [(f"t {t_s:5.1f} s", (235, 235, 235))])
+                    stats["renders"] += 1
+                stats["render_wall_s"] += time.perf_counter() - t0
+                stats["frames"] += 1
+                yield frame
+    finally:
+        model.geom_rgba[body_geom] = body_rgba  # the caller's model as it was
 
 
 def render_comparison(trajectories, labels, plant_cfg, road, out_path, camera: str = "chase", width: int = 640,
