@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from neurodob import signals as S
+from neurodob.actuator import SteeringChain
 from neurodob import tyre
 from neurodob.errors import InputError, NeurodobError
 from neurodob.plant_config import PlantConfig, load_plant
@@ -195,9 +196,8 @@ class Plant:
         self._steer_qadr = np.array([m.jnt_qposadr[m.joint(f"{k}_steer").id] for k in CORNERS[:2]])
         self._steer_qadr_list = [int(a) for a in self._steer_qadr]
         self._max_steer = c.steering.max_angle_rad
-        self._delay_steps = int(round(c.steering.delay_s / self.control_timestep_s))
-        self._lag_k = (1.0 - math.exp(-self.control_timestep_s / c.steering.lag_s)) if c.steering.lag_s > 0 else 1.0
-        self._rate_step = c.steering.rate_limit_radps * self.control_timestep_s if c.steering.rate_limit_radps > 0 else math.inf
+        st = c.steering
+        self._steering = SteeringChain(st.delay_s, st.lag_s, st.rate_limit_radps, self.control_timestep_s)
         self._speed_ref = c.speed.speed_mps
         self.preview_m = PREVIEW_TIME_S * c.speed.speed_mps  # default distance of kappa_preview [m]
         self._rr_force = c.tyre.rolling_resistance * c.vehicle.mass_kg * c.vehicle.mass_scale * G
@@ -241,9 +241,7 @@ class Plant:
         mujoco.mj_forward(m, d)
         self._tyre_state[:] = 0.0   # all tyre state (slip, forces, loads): a reused plant starts as a new one
         self._speed_int = 0.0
-        self._steer_target = 0.0
-        self._steer_buffer = [0.0] * (self._delay_steps + 1)
-        self._buf_i = 0
+        self._steering.reset()
         self.time_s = 0.0
         self._wind_force_n = 0.0
         self._setup_gusts(seed)
@@ -298,17 +296,8 @@ class Plant:
             raise InputError(f"steering command must be finite, got {steer_cmd_rad!r}")
         lim = self._max_steer
         u = lim if u > lim else (-lim if u < -lim else u)
-        # transport delay (ring buffer of control steps)
-        buf = self._steer_buffer
-        buf[self._buf_i] = u
-        self._buf_i = (self._buf_i + 1) % len(buf)
-        u_del = buf[self._buf_i]
-        # first-order lag, then the rate limit on the applied change
-        du = self._lag_k * (u_del - self._steer_target)
-        step = self._rate_step
-        self._steer_target += step if du > step else (-step if du < -step else du)
         ctrl = self._ctrl
-        ctrl[0] = ctrl[1] = self._steer_target
+        ctrl[0] = ctrl[1] = self._steering.step(u)  # delay, lag, rate limit: the servo's set point
         # longitudinal: PI speed hold on the front (driven) wheels plus rolling resistance
         qv = self._qvel
         qp = self._qpos

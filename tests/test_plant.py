@@ -193,7 +193,7 @@ def test_steering_actuator_delay_lag_and_rate_limit():
     target = []
     for _ in range(200):
         plant.step(0.3)
-        target.append(plant._steer_target)
+        target.append(plant._steering.output)
     target = np.array(target)
     n_delay = int(round(st.delay_s / 0.01))
     assert np.all(target[:n_delay] == 0.0) and target[n_delay] > 0.0

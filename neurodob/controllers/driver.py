@@ -22,8 +22,9 @@ predicted path error, in its simplest geometric form). Then the human parts, in 
 1. curve cutting: each previewed point is moved towards the inside of the curve by
    ``cut_gain_m_per_1pm * kappa`` (capped at ``cut_max_m``), so the car runs on an inner line;
 2. reaction (transport) delay ``delay_s``, a buffer of whole control periods;
-3. neuromuscular lag, first order with time constant ``lag_s``;
-4. steering-rate limit ``steer_rate_limit_radps`` (0 = none);
+3. neuromuscular lag, first order with time constant ``lag_s``, whose output moves at most
+4. ``steer_rate_limit_radps`` (0 = none) -- delay, lag and rate limit are
+   :class:`neurodob.actuator.SteeringChain`, the same chain as the plant's steering actuator;
 5. motor noise: band-limited (first-order, ``noise_bandwidth_hz``) Gaussian noise with standard
    deviation ``noise_std_rad``, seeded by the seed given to :meth:`PreviewDriver.reset`;
 6. clip to ``max_steer_rad``.
@@ -42,6 +43,7 @@ import numpy as np
 
 from neurodob.bicycle import BicycleModel
 from neurodob.config import check_range, from_dict, load_yaml, resolve_named_file
+from neurodob.actuator import SteeringChain
 from neurodob.controllers.base import Controller, seed_sequence
 from neurodob.errors import ConfigError
 from neurodob.signals import PSI, S, SPEED, V_Y, X, Y
@@ -172,9 +174,7 @@ class PreviewDriver(Controller):
         self._cut = config.cut_gain_m_per_1pm
         self._cut_max = config.cut_max_m
         self._dmin = config.min_preview_m
-        self._n_delay = int(round(config.delay_s / ts))
-        self._a_lag = 1.0 if config.lag_s == 0.0 else 1.0 - math.exp(-ts / config.lag_s)
-        self._du_max = config.steer_rate_limit_radps * ts if config.steer_rate_limit_radps > 0 else math.inf
+        self._arm = SteeringChain(config.delay_s, config.lag_s, config.steer_rate_limit_radps, ts)
         self._umax = config.max_steer_rad
         sigma = config.noise_std_rad
         if config.noise_bandwidth_hz > 0.0:
@@ -196,10 +196,7 @@ class PreviewDriver(Controller):
             self._length = self._track.length_m
             xe, ye, he, _ = self._track.sample(self._length)
             self._end = (xe, ye, he)
-        self._buf = [0.0] * max(self._n_delay, 1)
-        self._ibuf = 0
-        self._u_lag = 0.0
-        self._u_rl = 0.0
+        self._arm.reset()
         self._rng = np.random.default_rng(seed_sequence(seed))
         self._noise = 0.0
         if self._sigma > 0.0:
@@ -265,16 +262,7 @@ class PreviewDriver(Controller):
             curv += w_ff * (self._track.sample(sf)[3] if sf <= self._length else 0.0)
         u = self._gain * (self._L + self._kus * vt * vt) * curv
         self.demand_rad = u
-        if self._n_delay:
-            buf, i = self._buf, self._ibuf
-            u, buf[i] = buf[i], u
-            self._ibuf = i + 1 if i + 1 < self._n_delay else 0
-        lag = self._u_lag + self._a_lag * (u - self._u_lag)
-        self._u_lag = lag
-        du = lag - self._u_rl
-        m = self._du_max
-        u = self._u_rl + (m if du > m else (-m if du < -m else du))
-        self._u_rl = u
+        u = self._arm.step(u)  # reaction delay, neuromuscular lag, steering-rate limit
         if self._sigma > 0.0:
             self._noise = self._rho * self._noise + self._w_scale * self._white()
             u += self._noise
