@@ -95,6 +95,15 @@ class BicycleModel:
     def Gamma2(self) -> np.ndarray:
         return self.discrete[2]
 
+    def lateral_yaw_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the same bicycle in body-frame states (v_y [m/s], r [rad/s]) with input delta."""
+        m, iz, lf, lr, cf, cr, v = (self.mass_kg, self.yaw_inertia_kgm2, self.lf_m, self.lr_m,
+                                    self.caf_npr, self.car_npr, self.vx_mps)
+        A = np.array([[-2 * (cf + cr) / (m * v), -v - 2 * (cf * lf - cr * lr) / (m * v)],
+                      [-2 * (cf * lf - cr * lr) / (iz * v), -2 * (cf * lf**2 + cr * lr**2) / (iz * v)]])
+        B = np.array([[2 * cf / m], [2 * cf * lf / iz]])
+        return A, B
+
     def state_space(self):
         """``control.StateSpace`` of (A, [B B2]) with named signals."""
         import control as ct

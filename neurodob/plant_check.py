@@ -43,11 +43,7 @@ def bicycle_yaw_step(model: BicycleModel, steer_rad: float, t: np.ndarray) -> np
     """Yaw-rate response of the bicycle model (states v_y, r) to a steer step at t=0."""
     from scipy.signal import lti, step
 
-    m, iz, lf, lr, cf, cr, v = (model.mass_kg, model.yaw_inertia_kgm2, model.lf_m, model.lr_m,
-                                model.caf_npr, model.car_npr, model.vx_mps)
-    A = np.array([[-2 * (cf + cr) / (m * v), -v - 2 * (cf * lf - cr * lr) / (m * v)],
-                  [-2 * (cf * lf - cr * lr) / (iz * v), -2 * (cf * lf**2 + cr * lr**2) / (iz * v)]])
-    B = np.array([[2 * cf / m], [2 * cf * lf / iz]])
+    A, B = model.lateral_yaw_matrices()
     _, y = step(lti(A, B, np.array([[0.0, 1.0]]), np.zeros((1, 1))), T=t)
     return steer_rad * np.asarray(y).ravel()
 

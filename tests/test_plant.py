@@ -259,3 +259,14 @@ def test_map1_reaches_the_tyres_nonlinear_range_and_map2_does_not(road, nonlinea
         assert worst > 0.10  # saturation and load transfer cost more than 10 % somewhere
     else:
         assert worst < 0.03  # linear range throughout
+
+
+def test_lateral_yaw_model_has_the_error_models_yaw_gain():
+    bike = BicycleModel()
+    A, B = bike.lateral_yaw_matrices()
+    steady = -np.linalg.solve(A, B)  # (v_y, r) per rad of steer
+    assert steady[1, 0] == pytest.approx(bike.yaw_rate_gain(), rel=1e-12)
+    # the error model is (y, v_y, psi, r) in other coordinates: its non-zero eigenvalues are these
+    ev4 = np.linalg.eigvals(bike.A)
+    nonzero = sorted(ev4[np.abs(ev4) > 1e-6].real)
+    assert sorted(np.linalg.eigvals(A).real) == pytest.approx(nonzero, rel=1e-9)
