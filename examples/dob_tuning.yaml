@@ -6,7 +6,7 @@
 # car's sensor noise bounds the bandwidth; this simulator has no sensor noise, and its e_y keeps
 # falling above 5 Hz), order 1-3, projection steady_state / least_squares (see
 # neurodob/controllers/dob.py). The chosen point is DOBConfig's default; README, "Baselines", has
-# the table this prints. 2 controllers x 42 points + 2 above the grid = 86 runs, about 1.5 minutes on 2 cores.
+# the table this prints. 2 controllers x 42 points + 2 above the grid = 86 runs, about 30 s on 2 cores.
 name: dob_tuning
 roads: [map1]
 plants: [default]

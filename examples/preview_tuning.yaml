@@ -1,11 +1,11 @@
 # Tuning of the optimal preview controller (`preview`), on map1 ONLY, default plant, the whole road,
 # one seed (deterministic). Grid: Bryson e_y,max (the LQR weight on e_y) x e_psi,max (0: heading
-# error not weighted) x horizon N (control steps of 0.01 s; N = 0 is plain LQR with those weights,
+# error not weighted) x horizon N (control steps of 0.01 s, 0-150; N = 0 is plain LQR with those weights,
 # N = 1 with the 'hold' tail is LQR+FF), tail 'hold'; three 'zero'-tail points for comparison. The
 # chosen point is the default (neurodob/controllers/preview.py: PREVIEW_WEIGHTS, PreviewConfig);
 # README, "Baselines", has the table.
 #   neurodob sweep examples/preview_tuning.yaml --out out/sweeps/preview_tuning
-# 163 runs, about 4 minutes on 2 cores.
+# 183 runs, about 1 minute on 2 cores.
 name: preview_tuning
 roads: [map1]
 plants: [default]
@@ -19,6 +19,7 @@ controllers:
   - {name: preview, label: preview/ey1/epsi0.1/N10, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.1/N15, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.1/N20, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey1/epsi0.1/N30, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.1/N50, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.1/N150, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.3/N0, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 0, tail: hold}}}
@@ -27,6 +28,7 @@ controllers:
   - {name: preview, label: preview/ey1/epsi0.3/N10, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.3/N15, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.3/N20, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey1/epsi0.3/N30, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.3/N50, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0.3/N150, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi1/N0, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -35,6 +37,7 @@ controllers:
   - {name: preview, label: preview/ey1/epsi1/N10, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi1/N15, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi1/N20, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey1/epsi1/N30, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi1/N50, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi1/N150, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0/N0, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 0, tail: hold}}}
@@ -43,6 +46,7 @@ controllers:
   - {name: preview, label: preview/ey1/epsi0/N10, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0/N15, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0/N20, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey1/epsi0/N30, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0/N50, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey1/epsi0/N150, options: {weights: {e_y_max_m: 1, e_psi_max_rad: 0}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.1/N0, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -51,6 +55,7 @@ controllers:
   - {name: preview, label: preview/ey0.5/epsi0.1/N10, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.1/N15, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.1/N20, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.5/epsi0.1/N30, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.1/N50, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.1/N150, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.3/N0, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 0, tail: hold}}}
@@ -59,6 +64,7 @@ controllers:
   - {name: preview, label: preview/ey0.5/epsi0.3/N10, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.3/N15, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.3/N20, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.5/epsi0.3/N30, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.3/N50, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0.3/N150, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0.3}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N0, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -67,6 +73,7 @@ controllers:
   - {name: preview, label: preview/ey0.5/epsi1/N10, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N15, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N20, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.5/epsi1/N30, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N50, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N150, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0/N0, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 0, tail: hold}}}
@@ -75,6 +82,7 @@ controllers:
   - {name: preview, label: preview/ey0.5/epsi0/N10, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0/N15, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0/N20, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.5/epsi0/N30, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0/N50, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi0/N150, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 0}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.1/N0, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -83,6 +91,7 @@ controllers:
   - {name: preview, label: preview/ey0.3/epsi0.1/N10, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.1/N15, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.1/N20, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.3/epsi0.1/N30, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.1/N50, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.1/N150, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.3/N0, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 0, tail: hold}}}
@@ -91,6 +100,7 @@ controllers:
   - {name: preview, label: preview/ey0.3/epsi0.3/N10, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.3/N15, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.3/N20, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.3/epsi0.3/N30, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.3/N50, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0.3/N150, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0.3}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi1/N0, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -99,6 +109,7 @@ controllers:
   - {name: preview, label: preview/ey0.3/epsi1/N10, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi1/N15, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi1/N20, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.3/epsi1/N30, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi1/N50, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi1/N150, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0/N0, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 0, tail: hold}}}
@@ -107,6 +118,7 @@ controllers:
   - {name: preview, label: preview/ey0.3/epsi0/N10, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0/N15, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0/N20, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.3/epsi0/N30, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0/N50, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.3/epsi0/N150, options: {weights: {e_y_max_m: 0.3, e_psi_max_rad: 0}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.1/N0, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -115,6 +127,7 @@ controllers:
   - {name: preview, label: preview/ey0.2/epsi0.1/N10, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.1/N15, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.1/N20, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.2/epsi0.1/N30, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.1/N50, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.1/N150, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.3/N0, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 0, tail: hold}}}
@@ -123,6 +136,7 @@ controllers:
   - {name: preview, label: preview/ey0.2/epsi0.3/N10, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.3/N15, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.3/N20, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.2/epsi0.3/N30, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.3/N50, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0.3/N150, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0.3}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi1/N0, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -131,6 +145,7 @@ controllers:
   - {name: preview, label: preview/ey0.2/epsi1/N10, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi1/N15, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi1/N20, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.2/epsi1/N30, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi1/N50, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi1/N150, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0/N0, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 0, tail: hold}}}
@@ -139,6 +154,7 @@ controllers:
   - {name: preview, label: preview/ey0.2/epsi0/N10, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0/N15, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0/N20, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.2/epsi0/N30, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0/N50, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.2/epsi0/N150, options: {weights: {e_y_max_m: 0.2, e_psi_max_rad: 0}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.1/N0, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -147,6 +163,7 @@ controllers:
   - {name: preview, label: preview/ey0.1/epsi0.1/N10, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.1/N15, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.1/N20, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.1/epsi0.1/N30, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.1/N50, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.1/N150, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.3/N0, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 0, tail: hold}}}
@@ -155,6 +172,7 @@ controllers:
   - {name: preview, label: preview/ey0.1/epsi0.3/N10, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.3/N15, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.3/N20, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.1/epsi0.3/N30, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.3/N50, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0.3/N150, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0.3}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi1/N0, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 0, tail: hold}}}
@@ -163,6 +181,7 @@ controllers:
   - {name: preview, label: preview/ey0.1/epsi1/N10, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi1/N15, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi1/N20, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.1/epsi1/N30, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi1/N50, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi1/N150, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 1}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0/N0, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 0, tail: hold}}}
@@ -171,6 +190,7 @@ controllers:
   - {name: preview, label: preview/ey0.1/epsi0/N10, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 10, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0/N15, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 15, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0/N20, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 20, tail: hold}}}
+  - {name: preview, label: preview/ey0.1/epsi0/N30, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 30, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0/N50, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 50, tail: hold}}}
   - {name: preview, label: preview/ey0.1/epsi0/N150, options: {weights: {e_y_max_m: 0.1, e_psi_max_rad: 0}, preview: {horizon_steps: 150, tail: hold}}}
   - {name: preview, label: preview/ey0.5/epsi1/N10/zero-tail, options: {weights: {e_y_max_m: 0.5, e_psi_max_rad: 1}, preview: {horizon_steps: 10, tail: zero}}}

@@ -23,7 +23,8 @@ G = 9.81
 def test_the_bicycle_profiles_have_every_chassis_part_off(profile):
     cfg = load_plant(profile)
     assert not cfg.driveline.wheel_spin and cfg.driveline.layout == "FWD"
-    assert not cfg.tyre.aligning_moment and cfg.tyre.slip_point == "wheel_centre"
+    assert not cfg.tyre.aligning_moment
+    assert cfg.tyre.slip_point == ("wheel_centre" if profile == "nominal" else "contact_patch")
     assert cfg.tyre.friction_load_sensitivity == 0.0
     assert cfg.steering.ackermann == 0.0 and cfg.steering.column_stiffness_nmprad == 0.0
     s = cfg.suspension

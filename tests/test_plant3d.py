@@ -203,21 +203,29 @@ def test_split_friction_reaches_each_wheel_from_its_side_of_the_lane():
 def test_surface_mode_on_a_flat_road_agrees_with_the_plane():
     """The same flat road through the contact surface (split mu 0.9 / 0.9 selects it) and through the
     ground plane: the contact-plane tyre frame (wheel heading projected into the plane, normalised)
-    differs from the plane kernel's (the tilted site axes) only by the body's roll and pitch. With the
-    radial tyre spring (the default) the wheels also bounce on a 200 kN/m tyre instead of MuJoCo's
-    stiff contact: the loads agree to 20 N once the start transient (the 0.6 mm the plane's contact
-    sinks in, 120 N on the spring) has settled, e_y to 0.2 mm."""
+    differs from the plane kernel's (the tilted site axes) only by the body's roll and pitch. With
+    MuJoCo's contact on the planes e_y agrees to 0.1 mm. With the radial tyre spring (the default) the
+    wheels stand on a 200 kN/m tyre instead of MuJoCo's stiff contact: the loads agree to 20 N once the
+    start transient (the 0.6 mm the plane's contact sinks in, 120 N on the spring) has settled, and e_y
+    differs at the curve transitions by an amount proportional to the tyre's compliance (0.38 mm at
+    200 kN/m, 0.25 mm at 300 kN/m, of an e_y RMS of 36.6 mm)."""
     cfg = load_plant("default")
     road = load_road("map2")
     same = Road(dataclasses.replace(road.spec, name="map2_surface", segments=tuple(
         dataclasses.replace(s, friction_left=0.9, friction_right=0.9) for s in road.spec.segments)))
     a = rollout(make_controller("lqr", plant=cfg), plant=Plant(cfg, road), duration_s=40.0, seed=0)
-    for vm, ey_tol, load_tol in (("mujoco_contact", 1e-4, 1.0), ("radial_spring", 2e-4, 20.0)):
-        c = cfg.replace(**{"tyre.vertical_model": vm})
+    diff = {}
+    for vm, k, ey_tol, load_tol in (("mujoco_contact", None, 1e-4, 1.0), ("radial_spring", 2e5, 5e-4, 20.0),
+                                    ("radial_spring", 3e5, 5e-4, 20.0)):
+        fields = {"tyre.vertical_model": vm} if k is None else {"tyre.vertical_model": vm,
+                                                                "tyre.radial_stiffness_npm": k}
+        c = cfg.replace(**fields)
         b = rollout(make_controller("lqr", plant=c), plant=Plant(c, same), duration_s=40.0, seed=0)
-        assert np.abs(a.obs[:, S.E_Y] - b.obs[:, S.E_Y]).max() < ey_tol, vm
+        diff[k] = np.abs(a.obs[:, S.E_Y] - b.obs[:, S.E_Y]).max()
+        assert diff[k] < ey_tol, vm
         assert np.abs(a.tyre[200:, 3] - b.tyre[200:, 3]).max() < load_tol, vm    # normal loads [N]
         assert not np.array_equal(a.obs, b.obs)
+    assert diff[2e5] / diff[3e5] == pytest.approx(1.5, rel=0.15)   # the difference is the tyre's compliance
 
 
 # ---------------------------------------------------------------------------------------- targets

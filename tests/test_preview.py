@@ -110,8 +110,8 @@ def test_run_cost_on_the_linear_model_equals_the_riccati_value(n):
     z0 = np.concatenate([x0, ctrl.previewed_curvature(0.0)])
     assert np.abs(z0[4:]).max() > 0.005                   # the window does hold the curve
     assert cost == pytest.approx(float(z0 @ P @ z0), rel=1e-6)
-    # and it is optimal: a perturbed preview gain costs more
-    ctrl.Kp = ctrl.Kp * 1.05
+    # and it is optimal: a perturbed preview gain costs more (second order in the perturbation)
+    ctrl.Kp = ctrl.Kp * 1.3
     _, _, worse = _run_linear(ctrl, road, x0, steps=6000)
     assert worse > cost * (1 + 1e-6)
 
@@ -144,8 +144,9 @@ def test_preview_config_and_road_are_checked():
         make_controller("preview").reset(None, 0)
 
 
-def test_preview_and_preview_dob_beat_lqr_ff_dob_on_both_paper_roads():
-    """The tuned default (map1 only) on map1 and on the unseen map2, default plant, 40 s."""
+def test_preview_beats_preview_dob_which_beats_lqr_ff_dob_on_both_paper_roads():
+    """The tuned defaults (map1 only) on map1 and on the unseen map2, default plant, 40 s: the DOB's
+    Q-filter adds lag to a loop that the preview already leads, so the preview alone is the best."""
     from neurodob.sim.rollout import rollout
     from neurodob.vehicle.plant import Plant
     from neurodob.vehicle.plant_config import load_plant
@@ -156,7 +157,7 @@ def test_preview_and_preview_dob_beat_lqr_ff_dob_on_both_paper_roads():
         e = {c: float(np.sqrt(np.mean(rollout(make_controller(c, plant=cfg), plant=plant, duration_s=40.0,
                                               record_qpos=False).e_y_m ** 2)))
              for c in ("preview", "preview-dob", "lqr-ff-dob")}
-        assert e["preview"] < e["lqr-ff-dob"] and e["preview-dob"] < e["lqr-ff-dob"], (name, e)
+        assert e["preview"] < e["preview-dob"] < e["lqr-ff-dob"], (name, e)
 
 
 def test_preview_tuning_sweep_is_map1_only_and_contains_the_chosen_default():
@@ -177,17 +178,18 @@ def test_preview_dob_tuning_sweep_is_map1_only_and_contains_the_default():
     from pathlib import Path
 
     from neurodob.controllers.dob import DOBConfig
-    from neurodob.controllers.preview import PREVIEW_DOB_WEIGHTS
+    from neurodob.controllers.preview import PREVIEW_DOB_CONFIG, PREVIEW_DOB_WEIGHTS
     from neurodob.experiments.sweep import load_sweep_config
 
     cfg = load_sweep_config(Path(__file__).resolve().parents[1] / "examples" / "preview_dob_tuning.yaml")
     assert cfg.roads == ("map1",) and {c.name for c in cfg.controllers} == {"preview-dob"}
     points = {(c.options["weights"]["e_y_max_m"], c.options["weights"]["e_psi_max_rad"],
                c.options["preview"]["horizon_steps"], c.options["dob"]["cutoff_hz"]) for c in cfg.controllers}
-    assert (PREVIEW_DOB_WEIGHTS.e_y_max_m, PREVIEW_DOB_WEIGHTS.e_psi_max_rad, PreviewConfig().horizon_steps,
+    assert (PREVIEW_DOB_WEIGHTS.e_y_max_m, PREVIEW_DOB_WEIGHTS.e_psi_max_rad, PREVIEW_DOB_CONFIG.horizon_steps,
             DOBConfig().cutoff_hz) in points
     ctrl = make_controller("preview-dob")
-    assert ctrl.base.weights == PREVIEW_DOB_WEIGHTS and ctrl.observer.known_curvature
+    assert ctrl.base.weights == PREVIEW_DOB_WEIGHTS and ctrl.base.config == PREVIEW_DOB_CONFIG
+    assert ctrl.observer.known_curvature
 
 
 def test_the_mpc_step_cost_script_solves_its_qp(monkeypatch, capsys):

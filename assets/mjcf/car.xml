@@ -34,7 +34,7 @@
         <joint type="hinge" axis="0 0 1" range="-0.65 0.65" damping="0" armature="0.5"/>
       </default>
       <default class="wheel_site">
-        <site type="sphere" size="0.34" group="4" rgba="0 1 0 0.1"/>
+        <site type="sphere" size="0.34" pos="0 0 -0.31" group="4" rgba="0 1 0 0.1"/>
       </default>
     </default>
   </default>

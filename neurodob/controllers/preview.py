@@ -37,20 +37,20 @@ LQR's :class:`~neurodob.controllers.lqr.GainSchedule`, and the window's points a
 measured V_x T_s (the window stays N control steps of travel). At constant speed nothing is scheduled
 and the controller is exactly the unscheduled one. The previewed curvature is read exactly from the road's dense grid (on which it is
 piecewise linear) by a compiled loop. Defaults, tuned on map1 only (``examples/preview_tuning.yaml``; README,
-"Baselines"): Bryson e_y,max = 0.5 m as the paper's LQR, e_psi,max = 0.3 rad instead of 0.1 rad
-(``PREVIEW_WEIGHTS``: a heavy weight on e_psi makes the optimum fight the sideslip, which no steering
-removes, at the expense of e_y), N = 15 steps (0.15 s, 2.1 m at 50 km/h), ``hold``. Longer windows do
-worse on e_y here: the cost lets the controller enter curves early, and the design model has none of
-the plant's actuator delay and lag, which a short window covers. ``neurodob bench`` measures the
-cost of a closed-loop step against LQR's.
+"Baselines"): Bryson e_y,max = 0.5 m as the paper's LQR, e_psi unweighted (e_psi,max = 0; the paper's
+0.1 rad is a heavy weight, and in a curve e_psi is mostly the sideslip, which no steering removes: the
+optimum then fights it at the expense of e_y; 1 rad is within 0.5 % of unweighted) (``PREVIEW_WEIGHTS``),
+N = 30 steps (0.30 s, 4.2 m at 50 km/h; N = 20 is within 1.6 %), ``hold``. Longer windows do worse on
+e_y here: the cost lets the controller enter curves early, and the design model has none of the
+plant's actuator delay and lag. ``neurodob bench`` measures the cost of a closed-loop step against LQR's.
 
 ``preview-dob`` (registry) puts the DOB of :mod:`neurodob.controllers.dob` on top, its residual
 knowing the curve (the preview supplies it). Tuned together on map1 (``examples/preview_dob_tuning.yaml``):
-the DOB removes the lag that the preview alone exploits, and the best point is e_y,max = 0.2 m
-(``PREVIEW_DOB_WEIGHTS``), N = 15 and the DOB's own default (5 Hz, first order). Tuned for nominal
-e_y alone, it has the smallest stability margin of the baselines: it does not recover from a 0.2 m
-initial offset (the ``*_normalised`` tasks), from 80 ms of actuator delay or from 80 km/h on its
-50 km/h design (``neurodob suite``, ``neurodob robustness``).
+the best point is e_y,max = 0.3 m, e_psi,max = 0.3 rad (``PREVIEW_DOB_WEIGHTS``), N = 20
+(``PREVIEW_DOB_CONFIG``; N = 15 ties within 0.1 %) and the DOB's own default (5 Hz, first order). It does not
+beat the preview alone on the paper's roads (the DOB's Q-filter adds lag to a loop that the preview
+already leads), and stiffer weights (e_y,max <= 0.2 m) make the loop unstable on the default plant
+(``neurodob suite`` and ``neurodob robustness`` measure its margins).
 """
 from __future__ import annotations
 
@@ -68,23 +68,26 @@ from neurodob.signals import E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, S, SPEED
 from neurodob.vehicle.bicycle import BicycleModel
 
 __all__ = ["PreviewConfig", "PreviewController", "preview_gains", "augmented_system", "TAILS", "PREVIEW_WEIGHTS",
-           "PREVIEW_DOB_WEIGHTS"]
+           "PREVIEW_DOB_WEIGHTS", "PREVIEW_DOB_CONFIG"]
 
 TAILS = ("hold", "zero")
-PREVIEW_WEIGHTS = LQRWeights(e_y_max_m=0.5, e_psi_max_rad=0.3)   # tuned on map1 (module doc)
-PREVIEW_DOB_WEIGHTS = LQRWeights(e_y_max_m=0.2, e_psi_max_rad=0.3)  # preview-dob's, tuned with its DOB on map1
+PREVIEW_WEIGHTS = LQRWeights(e_y_max_m=0.5, e_psi_max_rad=0.0)   # tuned on map1 (module doc)
+PREVIEW_DOB_WEIGHTS = LQRWeights(e_y_max_m=0.3, e_psi_max_rad=0.3)  # preview-dob's, tuned with its DOB on map1
 
 
 @dataclass(frozen=True)
 class PreviewConfig(Checked):
     """Preview horizon and the road model beyond it (see the module doc)."""
 
-    horizon_steps: int = bounded(15, 0, 2000)   # N previewed samples, one per control step (0: plain LQR)
+    horizon_steps: int = bounded(30, 0, 2000)   # N previewed samples, one per control step (0: plain LQR)
     tail: Literal["hold", "zero"] = "hold"
 
     def _check(self):
         if self.tail not in TAILS:
             raise ConfigError(f"; allowed one of {', '.join(TAILS)}", field="tail", value=self.tail)
+
+
+PREVIEW_DOB_CONFIG = PreviewConfig(horizon_steps=20)   # preview-dob's window, tuned with its DOB on map1
 
 
 def _riccati(model: BicycleModel, weights: LQRWeights) -> tuple[np.ndarray, np.ndarray]:

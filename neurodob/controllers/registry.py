@@ -15,7 +15,8 @@ from __future__ import annotations
 from neurodob.controllers.base import Controller
 from neurodob.controllers.dob import DOBConfig, DOBController, DisturbanceObserver
 from neurodob.controllers.driver import DriverConfig, PreviewDriver, driver_names, load_driver
-from neurodob.controllers.preview import PREVIEW_DOB_WEIGHTS, PREVIEW_WEIGHTS, PreviewConfig, PreviewController
+from neurodob.controllers.preview import (PREVIEW_DOB_CONFIG, PREVIEW_DOB_WEIGHTS, PREVIEW_WEIGHTS, PreviewConfig,
+                                          PreviewController)
 from neurodob.controllers.lqr import LQRController, LQRFeedforwardController, LQRWeights, speed_schedule
 from neurodob.config import from_dict
 from neurodob.errors import ConfigError
@@ -64,7 +65,7 @@ def make_controller(name: str, plant=None, driver=None, model=None, **kwargs) ->
         ``PREVIEW_DOB_WEIGHTS``),
         ``dob`` (:class:`DOBConfig` or a mapping) for ``dob``, ``dob-known-curvature`` and ``lqr-ff-dob``,
         ``preview`` (:class:`~neurodob.controllers.preview.PreviewConfig` or a mapping) for ``preview``
-        and ``preview-dob``.
+        and ``preview-dob`` (default: ``PreviewConfig()`` / ``PREVIEW_DOB_CONFIG``).
     """
     if name not in _NAMES:
         raise ConfigError(f"unknown controller {name!r}; available: {', '.join(_NAMES)}")
@@ -92,9 +93,10 @@ def make_controller(name: str, plant=None, driver=None, model=None, **kwargs) ->
     schedule = speed_schedule(cfg)  # the model-based controllers schedule over speed when the plant's varies
     if name.startswith("preview"):
         w = kwargs.get("weights")
-        default = PREVIEW_DOB_WEIGHTS if name == "preview-dob" else PREVIEW_WEIGHTS
-        base = PreviewController(bike, _options(LQRWeights, w, "lqr", default),
-                                 _options(PreviewConfig, kwargs.get("preview"), "preview"), schedule)
+        dob = name == "preview-dob"
+        base = PreviewController(bike, _options(LQRWeights, w, "lqr", PREVIEW_DOB_WEIGHTS if dob else PREVIEW_WEIGHTS),
+                                 _options(PreviewConfig, kwargs.get("preview"), "preview",
+                                          PREVIEW_DOB_CONFIG if dob else None), schedule)
     else:
         weights = _options(LQRWeights, kwargs.get("weights"), "lqr")
         base = (LQRFeedforwardController if name.startswith("lqr-ff") else LQRController)(bike, weights, schedule)

@@ -73,8 +73,10 @@ class TyreConfig(Checked):
     pneumatic_trail_m: float = bounded(0.03, 0.0, 0.2)  # t_0 at zero slip
     trail_shape_c: float = bounded(1.2, 1.01, 1.9)  # C_t
     trail_zero_ratio: float = bounded(1.2, 0.5, 3.0)  # the trail crosses zero at this x the slip of peak F_y
-    # where the slip velocity is taken: the wheel centre (the original plant) or the contact patch
-    slip_point: Literal["wheel_centre", "contact_patch"] = "wheel_centre"
+    # where the slip velocity is taken: the contact patch (the bottom of the wheel, which rolls with the
+    # body about the ground-level roll axis) or the wheel centre (the original plant: the body's roll rate
+    # times the wheel radius enters the slip; the bicycle profile `nominal` keeps it)
+    slip_point: Literal["wheel_centre", "contact_patch"] = "contact_patch"
     # the tyre's vertical force on a 3-D road (neurodob.vehicle.contact): a radial spring-damper in the
     # road-surface kernel (wheel_radius_m is the loaded radius at the static load), or MuJoCo's soft
     # contact with the laid plane. Flat roads of uniform friction always use MuJoCo's ground contact.

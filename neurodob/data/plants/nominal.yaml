@@ -5,6 +5,7 @@
 name: nominal
 tyre:
   model: linear
+  slip_point: wheel_centre
   load_sensitivity: 0.0
   relaxation_length_m: 0.0
   rolling_resistance: 0.0

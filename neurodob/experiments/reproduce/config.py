@@ -10,7 +10,7 @@ from neurodob.config import check_range
 CASES = {"case1": ("map1", "map1"), "case2": ("map1", "map2"), "case3": ("map3", "map2")}
 CONTROLLERS = ("lqr", "neurodob", "driver", "lqr-ff", "dob", "lqr-ff-dob", "preview", "preview-dob")
 CONTROLLER_LABELS = {"lqr": "LQR", "neurodob": "LQR+NeuroDOB", "driver": "driver (D0)", "lqr-ff": "LQR+FF",
-                     "dob": "LQR+DOB", "lqr-ff-dob": "LQR+FF+DOB", "preview": "preview (optimal, N = 15)",
+                     "dob": "LQR+DOB", "lqr-ff-dob": "LQR+FF+DOB", "preview": "preview (optimal)",
                      "preview-dob": "preview+DOB"}
 # The paper's Tables (RMSE): e_y [m], e_psi [rad]; steering experiment [deg? the paper gives no unit]
 PAPER = {
