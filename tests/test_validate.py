@@ -129,6 +129,10 @@ def test_validate_quick_mode_prints_the_headline_keys_and_writes_its_files(tmp_p
     assert abs(res["nominal_vs_st_yaw_rate_ss_pct"]) < 0.5
     assert abs(res["nominal_vs_st_rise_time_pct"]) < 3.0
     assert abs(res["nominal_vs_st_frf_gain_max_pct"]) < 1.0
+    # issue 15's targets for the default plant against the multi-body model (quick subset: 50 km/h)
+    assert abs(res["default_vs_mb_rise_time_pct"]) < 5.0
+    assert abs(res["default_vs_mb_frf_gain_max_pct"]) < 3.0
+    assert abs(res["default_vs_mb_ay_max_pct"]) < 5.0
     # at the limit both saturate near mu g
     ramp = res["cases"]["default_vs_mb"]["manoeuvres"]["ramp_mu0.9"]
     assert 0.85 < ramp["plant"]["ay_max_over_mu_g"] <= 1.0
