@@ -29,24 +29,19 @@ def main() -> None:
     ap.add_argument("--models", nargs="*", default=[], metavar="M.pt")
     args = ap.parse_args()
     const = load_plant("default")
-    rows = {c: [] for c in CONTROLLERS} | {m: [] for m in args.models}
+    builders = {c: (lambda design, c=c: make_controller(c, plant=design)) for c in CONTROLLERS}
+    builders |= {m: (lambda design, m=m: make_controller("neurodob", plant=design, model=m)) for m in args.models}
+    rows = {k: [] for k in builders}
     speeds = []
     for road_name, a in CASES:
         cfg = const.replace(**{"speed.profile": "curves", "speed.lat_accel_limit_mps2": a})
         plant = Plant(cfg, road=load_road(road_name))
-        for c in CONTROLLERS:
+        for k, build in builders.items():
             e = []
             for design in (const, cfg):   # fixed at the top speed, then scheduled over the plant's profile
-                tr = rollout(make_controller(c, plant=design), plant=plant, seed=0, record_qpos=False)
+                tr = rollout(build(design), plant=plant, seed=0, record_qpos=False)
                 e.append(1e3 * float(np.sqrt(np.mean(tr.e_y_m ** 2))))
-            rows[c].append(f"{e[0]:.2f} → {e[1]:.2f}")
-        for m in args.models:
-            e = []
-            for design in (const, cfg):   # its internal LQR fixed at the top speed, then scheduled
-                tr = rollout(make_controller("neurodob", plant=design, model=m), plant=plant, seed=0,
-                             record_qpos=False)
-                e.append(1e3 * float(np.sqrt(np.mean(tr.e_y_m ** 2))))
-            rows[m].append(f"{e[0]:.2f} → {e[1]:.2f}")
+            rows[k].append(f"{e[0]:.2f} → {e[1]:.2f}")
         speeds.append((float(tr.obs[:, S.SPEED].min()), float(tr.obs[:, S.SPEED].max())))   # the last run's
     head = [f"{r}, {a} ({lo:.1f}–{hi:.1f} m/s)" for (r, a), (lo, hi) in zip(CASES, speeds)]
     print("| controller | " + " | ".join(head) + " |")
