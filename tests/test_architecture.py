@@ -1,7 +1,7 @@
 """The package's layers import downwards only, and no module imports itself in a cycle.
 
 Layers, bottom to top (docs/ARCHITECTURE.md): the base modules; ``road``; ``vehicle``; ``sensing`` and ``learning``;
-``controllers``; ``sim`` and the dm_control ``tasks``; ``experiments``; ``commands`` and ``cli``. A module
+``controllers``; ``sim`` and the dm_control ``tasks`` (``neurodob.tasks``); ``experiments``; ``commands`` and ``cli``. A module
 may import its own layer and the layers below it, never one above. Every import counts, including
 the ones inside functions (they are how heavy modules load on demand, not a licence to import upwards).
 """
@@ -22,8 +22,6 @@ BASE_MODULES = {"errors", "config", "seeding", "signals", "io", "interfaces", "p
 
 def _layer_of(module: str) -> str:
     parts = module.split(".")
-    if parts[0] == "tasks":
-        return "tasks"
     assert parts[0] == "neurodob", module
     if len(parts) == 1 or parts[1] in BASE_MODULES:
         return "base"
@@ -31,7 +29,7 @@ def _layer_of(module: str) -> str:
 
 
 def _modules():
-    for path in sorted((ROOT / "neurodob").rglob("*.py")) + sorted((ROOT / "tasks").rglob("*.py")):
+    for path in sorted((ROOT / "neurodob").rglob("*.py")):
         rel = path.relative_to(ROOT).with_suffix("")
         name = ".".join(rel.parts)
         yield (name[: -len(".__init__")] if name.endswith(".__init__") else name), path
@@ -53,7 +51,7 @@ def _imports(path: Path, module: str) -> set[str]:
                 target = node.module or ""
             found.add(target)
             found.update(f"{target}.{a.name}" for a in node.names)  # `from pkg import submodule`
-    return {m for m in found if m.split(".")[0] in ("neurodob", "tasks")}
+    return {m for m in found if m.split(".")[0] == "neurodob"}
 
 
 MODULES = dict(_modules())

@@ -1124,7 +1124,7 @@ def test_api_extreme_plant_geometry_is_refused_not_a_mujoco_traceback():
 
 @pytest.mark.parametrize("value", [-1, float("nan"), 0, 0.001, float("inf"), 1e300, "5", True, [5.0]])
 def test_i25_numbers_a_task_time_limit_is_checked(value):
-    import tasks
+    from neurodob import tasks
     from neurodob.errors import InputError
 
     with pytest.raises(InputError, match="time_limit") as info:
@@ -1133,7 +1133,7 @@ def test_i25_numbers_a_task_time_limit_is_checked(value):
 
 
 def test_i25_numbers_a_valid_time_limit_still_runs():
-    import tasks
+    from neurodob import tasks
 
     env = tasks.load("lane_keeping", "map1", task_kwargs={"time_limit": np.float64(0.05)})
     ts = env.reset()

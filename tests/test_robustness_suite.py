@@ -77,7 +77,7 @@ def test_robustness_command_refuses_bad_arguments_in_one_line(capsys):
 
 # -- task suite ------------------------------------------------------------------------------------
 def test_suite_equals_episodes_driven_by_hand_through_tasks_load(tmp_path):
-    import tasks
+    from neurodob import tasks
     from neurodob.controllers import make_controller
     from neurodob.experiments.suite import episode_seed, run_suite, select_tasks
 
@@ -111,7 +111,7 @@ def test_suite_equals_episodes_driven_by_hand_through_tasks_load(tmp_path):
 
 
 def test_suite_resumes_and_selects_by_tag(tmp_path):
-    import tasks
+    from neurodob import tasks
     from neurodob.experiments.suite import run_suite, select_tasks
 
     assert select_tasks(["speed"]) == list(tasks.SPEED)
@@ -175,7 +175,7 @@ def test_the_suite_example_script_runs(monkeypatch, capsys):
     import sys
     from pathlib import Path
 
-    script = Path(__file__).resolve().parents[1] / "tools" / "evaluate_on_suite.py"
+    script = Path(__file__).resolve().parents[1] / "tasks" / "evaluate_on_suite.py"
     monkeypatch.setattr(sys, "argv", [str(script), "--tasks", "map2", "--time-limit", "1.0"])
     runpy.run_path(str(script), run_name="__main__")
     out = capsys.readouterr().out

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-import tasks
+from neurodob import tasks
 from neurodob import signals as S
 from neurodob.controllers import make_controller
 from neurodob.controllers.base import Controller
@@ -310,7 +310,7 @@ def test_longitudinal_dm_control_episode_matches_the_lean_runner():
 
 
 def test_gymnasium_wrapper_takes_the_acceleration_command():
-    from tasks.gym_env import LaneKeepingGymEnv
+    from neurodob.tasks.gym_env import LaneKeepingGymEnv
 
     env = LaneKeepingGymEnv("map2", task_kwargs={"time_limit": 0.5, "longitudinal_control": True})
     assert env.action_space.shape == (2,) and env.action_space.low[1] == ACCEL_RANGE_MPS2[0]

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from dm_env import test_utils
 
-import tasks
+from neurodob import tasks
 from neurodob import signals as S
 from neurodob.errors import InputError
 from neurodob.controllers.lqr import design_lqr
 from neurodob.vehicle.bicycle import BicycleModel
 from neurodob.vehicle.plant import PlantDivergence
 from neurodob.sim.rollout import rollout
-from tasks import lane_keeping
+from neurodob.tasks import lane_keeping
 
 TASK_IDS = [f"{d}/{t}" for d, t in tasks.ALL_TASKS]
 SHORT = 0.1  # [s] time limit of the conformance episodes: 10 control steps
@@ -245,7 +245,7 @@ def test_dm_control_episode_matches_the_lean_runner():
 # ---------------------------------------------------------------------------------------- gym
 def test_gymnasium_wrapper():
     import gymnasium  # noqa: F401 - in the test extra: the adapter is tested on every run, never skipped
-    from tasks.gym_env import LaneKeepingGymEnv
+    from neurodob.tasks.gym_env import LaneKeepingGymEnv
 
     env = LaneKeepingGymEnv("map2", task_kwargs={"time_limit": 0.2})
     obs, info = env.reset(seed=5)

@@ -233,7 +233,7 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, pyt
             return t / n_ctrl
         blocks[f"lean_{name}"] = lean
     if use_dm:
-        import tasks
+        from neurodob import tasks
 
         env = tasks.load("lane_keeping", ROAD, task_kwargs={"random": 0, "time_limit": n_ctrl * dt + 0.5 * dt,
                                                              "plant": plant.cfg})
@@ -530,7 +530,7 @@ def _section_closed_loop(ctx: _Context) -> Section:
             sec.lack(("closed_loop_neurodob_control_steps_per_s", "overhead_ratio", "realtime_factor_neurodob"), exc)
     use_dm = True
     try:
-        import tasks  # noqa: F401
+        from neurodob import tasks  # noqa: F401
     except Exception as exc:
         use_dm = False
         sec.lack([f"dm_control_{n}_control_steps_per_s" for n in ctrls], exc)

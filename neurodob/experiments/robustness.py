@@ -33,7 +33,7 @@ from pathlib import Path
 
 from neurodob.experiments.sweep.config import ControllerEntry
 from neurodob.experiments.sweep.runs import RunSpec, _input_digest
-from tasks.lane_keeping import CROSSWIND   # the crosswind task's gusts
+from neurodob.tasks.lane_keeping import CROSSWIND   # the crosswind task's gusts
 
 __all__ = ["Condition", "CONDITIONS", "FACTORS", "RobustnessConfig", "robustness_specs", "run_robustness",
            "paper_recipe_model", "format_tables", "select_conditions",

@@ -47,7 +47,7 @@ def episode_seed(seed: int, episode: int) -> int:
 
 def select_tasks(names: list[str] | None) -> list[tuple[str, str]]:
     """(domain, task) pairs for tags, ``task`` or ``domain/task`` names (None: every registered task)."""
-    import tasks
+    from neurodob import tasks
     from neurodob.errors import ConfigError
 
     if not names:
@@ -127,7 +127,7 @@ def run_suite_job(job: SuiteJob) -> dict:
     t0 = time.perf_counter()
     rec = {"run_id": job.run_id, "spec": dataclasses.asdict(job)}
     try:
-        import tasks
+        from neurodob import tasks
         from neurodob.controllers import make_controller
 
         s = episode_seed(job.seed, job.episode)

@@ -169,7 +169,7 @@ def many_roads_job(job: dict) -> dict:
     from neurodob.sim.rollout import rollout, trajectory_metrics
     from neurodob.vehicle.plant import Plant
     from neurodob.vehicle.plant_config import load_plant
-    from tasks.lane_keeping import CROSSWIND
+    from neurodob.tasks.lane_keeping import CROSSWIND
 
     design = load_plant(job["plant"])
     plant = Plant(design.replace(**CROSSWIND), road=Road(job["spec"]))

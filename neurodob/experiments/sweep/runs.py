@@ -204,7 +204,7 @@ def lane_limit_m(plant) -> float:
     """|e_y| beyond which the car's body crosses a lane line [m] (the lane_keeping tasks' limit)."""
     key = (plant.road.lane_width_m, plant.cfg.vehicle)
     if key not in _LANE_LIMITS:
-        from tasks.lane_keeping import car_half_width_m
+        from neurodob.tasks.lane_keeping import car_half_width_m
 
         _LANE_LIMITS[key] = 0.5 * plant.road.lane_width_m - car_half_width_m(plant.model)
     return _LANE_LIMITS[key]

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Evaluate YOUR controller on the neurodob task suite, episode by episode as ``neurodob suite`` does.
 
-    python tools/evaluate_on_suite.py --tasks paper --episodes 2
+    python tasks/evaluate_on_suite.py --tasks paper --episodes 2
 
 A controller is any object with ``reset(road, seed)`` and ``step(obs) -> road-wheel angle [rad]``
 (``obs``: the :mod:`neurodob.signals` vector). The example below is LQR+FF with a gain on the
@@ -10,7 +10,7 @@ curvature 1 s ahead; replace ``MyController`` with yours. The episodes are the s
 """
 import argparse
 
-import tasks
+from neurodob import tasks
 from neurodob import signals as S
 from neurodob.controllers import Controller, make_controller
 from neurodob.experiments.suite import episode_seed, run_episode, select_tasks

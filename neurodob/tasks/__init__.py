@@ -1,6 +1,6 @@
 """The neurodob task suite: dm_control domains discovered like ``dm_control.suite``.
 
->>> import tasks
+>>> from neurodob import tasks
 >>> env = tasks.load("lane_keeping", "map2", task_kwargs={"random": 0})
 >>> ts = env.reset()
 >>> ts = env.step([0.01])          # road-wheel angle [rad]
@@ -13,8 +13,10 @@ factories' ``**task_kwargs`` pass on to the Task); its task factories take ``tim
 Tags: ``paper`` (the paper's maps), ``robustness``, ``speed``, ``generalisation``, and ``benchmarking``
 for the ``*_normalised`` tasks only (actions in [-1, 1], random start: dm_control's convention).
 
-Importing this package sets ``MUJOCO_GL=egl`` unless the user set it, so ``physics.render`` works
-on headless machines.
+Importing this package chooses a rendering backend only where none is chosen and none can work
+otherwise: ``MUJOCO_GL=egl`` when ``MUJOCO_GL`` is unset and no display is present (``DISPLAY`` or
+``WAYLAND_DISPLAY``), so ``physics.render`` works on headless machines and ``dm_control.viewer`` on a
+desktop.
 """
 from __future__ import annotations
 
@@ -22,12 +24,13 @@ import collections
 import inspect
 import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ["MUJOCO_GL"] = "egl"
 
 
 # The domains, imported explicitly as dm_control.suite does: each module defines ``SUITE``.
-# (``tasks.gym_env``, the Gymnasium adapter, is not a domain and is imported only by its users.)
-from tasks import lane_keeping  # noqa: E402
+# (``neurodob.tasks.gym_env``, the Gymnasium adapter, is not a domain and is imported only by its users.)
+from neurodob.tasks import lane_keeping  # noqa: E402
 
 _DOMAINS = {"lane_keeping": lane_keeping}
 ALL_TASKS = tuple((d, t) for d, mod in sorted(_DOMAINS.items()) for t in mod.SUITE)

@@ -2,7 +2,7 @@
 
 Install with ``pip install neurodob[gym]`` (gymnasium >= 1.0). Then::
 
-    from tasks.gym_env import LaneKeepingGymEnv
+    from neurodob.tasks.gym_env import LaneKeepingGymEnv
     env = LaneKeepingGymEnv("map2", task_kwargs={"plant": "default"})
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(np.array([0.01]))  # road-wheel angle [rad]
@@ -44,7 +44,7 @@ class LaneKeepingGymEnv(gym.Env):
     def __init__(self, task_name: str = "map2", domain: str = "lane_keeping", task_kwargs: dict | None = None,
                  environment_kwargs: dict | None = None, render_mode: str | None = None,
                  render_camera: str = "chase", render_size: tuple[int, int] = (640, 480)):
-        import tasks
+        from neurodob import tasks
 
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: allowed None or 'rgb_array'")
