@@ -1,21 +1,69 @@
 """neurodob: a MuJoCo testbed for vehicle lateral control and the NeuroDOB reference implementation.
 
-Base classes for plug-ins (loaded on first use): :class:`neurodob.Controller` (``reset(road, seed)``,
-``step(obs) -> road-wheel angle [rad]``) and :class:`neurodob.Driver` (a controller that a learner
-imitates: also ``quiet()`` and, optionally, ``sync(applied_steer_rad)``). :mod:`neurodob.signals`
-names the observation vector.
+The public API, flat (every name loads its module on first use, so ``import neurodob`` stays cheap)::
+
+    import neurodob
+    cfg, road = neurodob.load_plant("default"), neurodob.load_road("map1")
+    traj = neurodob.rollout(neurodob.make_controller("lqr-ff", plant=cfg), road=road, plant=cfg)
+    print(neurodob.trajectory_metrics(traj)["rmse_e_y_m"])      # [m]
+
+Car and road
+    :class:`PlantConfig` (the car's parameters, a frozen dataclass) and :func:`load_plant` (a profile name
+    such as ``"default"`` or a YAML file); :class:`Plant` (the MuJoCo car on a road); :class:`Road` and
+    :func:`load_road` (a built-in name such as ``"map1"`` or a road YAML file).
+Controllers and drivers
+    :class:`Controller` (``reset(road, seed)``, ``step(obs) -> road-wheel angle [rad]``; ``obs`` in the
+    :mod:`neurodob.signals` layout) and :class:`Driver` (a controller that a learner imitates: also
+    ``quiet()`` and optionally ``sync(applied_steer_rad)``), the base classes of plug-ins;
+    :func:`make_controller` (a built-in name, or a plug-in ``FILE.py:Class`` / ``package.module:Class``);
+    :func:`load_driver` (a profile ``"D0"`` ... ``"D9"``, a YAML file or a plug-in) and :func:`make_driver`
+    (that specification built for a plant).
+Runs
+    :func:`rollout` (the lean closed-loop runner, no dm_control in the loop) returns a :class:`Trajectory`;
+    :func:`trajectory_metrics` its e_y, e_psi and steering metrics; :func:`evaluate` is what
+    ``neurodob evaluate`` runs (names or files in, the metrics dict out); :func:`load_sensors` a sensor
+    profile for ``rollout(..., sensors=...)``.
+Tasks
+    :mod:`neurodob.tasks`: the dm_control suite (``neurodob.tasks.load("lane_keeping", "map2")``).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-__all__ = ["Controller", "Driver", "__version__"]
+# name -> the module that defines it, imported on first use (PEP 562)
+_WHERE = {
+    "Plant": "neurodob.vehicle.plant",
+    "PlantConfig": "neurodob.vehicle.plant_config",
+    "load_plant": "neurodob.vehicle.plant_config",
+    "Road": "neurodob.road.geometry",
+    "load_road": "neurodob.road.geometry",
+    "Controller": "neurodob.interfaces",
+    "Driver": "neurodob.interfaces",
+    "make_controller": "neurodob.controllers.registry",
+    "load_driver": "neurodob.controllers.driver",
+    "make_driver": "neurodob.controllers.driver",
+    "rollout": "neurodob.sim.rollout",
+    "Trajectory": "neurodob.sim.rollout",
+    "trajectory_metrics": "neurodob.sim.rollout",
+    "evaluate": "neurodob.commands.evaluate",
+    "load_sensors": "neurodob.sensing",
+}
+_SUBMODULES = ("tasks",)
+
+__all__ = sorted(_WHERE) + list(_SUBMODULES) + ["__version__"]
 
 
 def __getattr__(name: str):
-    if name in ("Controller", "Driver"):
-        from neurodob import interfaces
+    import importlib
 
-        value = getattr(interfaces, name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'neurodob' has no attribute {name!r}")
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name]), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f"neurodob.{name}")
+    else:
+        raise AttributeError(f"module 'neurodob' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

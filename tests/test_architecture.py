@@ -1,9 +1,12 @@
 """The package's layers import downwards only, and no module imports itself in a cycle.
 
 Layers, bottom to top (docs/ARCHITECTURE.md): the base modules; ``road``; ``vehicle``; ``sensing`` and ``learning``;
-``controllers``; ``sim`` and the dm_control ``tasks`` (``neurodob.tasks``); ``experiments``; ``commands`` and ``cli``. A module
-may import its own layer and the layers below it, never one above. Every import counts, including
-the ones inside functions (they are how heavy modules load on demand, not a licence to import upwards).
+``controllers``; ``sim`` and the dm_control ``tasks`` (``neurodob.tasks``); ``experiments``; ``commands`` and ``cli``;
+and on top ``api``, the package itself (``neurodob/__init__.py``: the flat public API, which re-exports names from
+every layer). A module may import its own layer and the layers below it, never one above. Every import counts,
+including the ones inside functions (they are how heavy modules load on demand, not a licence to import upwards).
+``from neurodob import interfaces`` imports the submodule, not the API; the package's ``__version__`` is a
+constant, which any layer may read.
 """
 from __future__ import annotations
 
@@ -15,15 +18,18 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 LAYERS = {
     "base": 0, "road": 1, "vehicle": 2, "sensing": 3, "learning": 3, "controllers": 4, "sim": 5, "tasks": 5,
-    "experiments": 6, "commands": 7, "cli": 7,
+    "experiments": 6, "commands": 7, "cli": 7, "api": 8,
 }
-BASE_MODULES = {"errors", "config", "seeding", "signals", "io", "interfaces", "plugins", "__init__"}
+BASE_MODULES = {"errors", "config", "seeding", "signals", "io", "interfaces", "plugins"}
+CONSTANTS = {"neurodob.__version__"}   # names of the package that are constants, not the API
 
 
 def _layer_of(module: str) -> str:
     parts = module.split(".")
     assert parts[0] == "neurodob", module
-    if len(parts) == 1 or parts[1] in BASE_MODULES:
+    if len(parts) == 1 or parts[1] == "__init__":
+        return "api"
+    if parts[1] in BASE_MODULES:
         return "base"
     return parts[1]
 
@@ -49,9 +55,10 @@ def _imports(path: Path, module: str) -> set[str]:
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module or ""
-            found.add(target)
+            if target != "neurodob":  # `from neurodob import x` counts as importing neurodob.x (the API or a submodule)
+                found.add(target)
             found.update(f"{target}.{a.name}" for a in node.names)  # `from pkg import submodule`
-    return {m for m in found if m.split(".")[0] == "neurodob"}
+    return {m for m in found if m.split(".")[0] == "neurodob" and m not in CONSTANTS}
 
 
 MODULES = dict(_modules())
@@ -109,3 +116,13 @@ def test_the_checker_sees_an_upward_import(tmp_path):
     src.write_text("def f():\n    from neurodob.experiments import sweep\n    import neurodob.cli\n")
     found = {_resolve(n) for n in _imports(src, "neurodob.vehicle.m")}
     assert {"neurodob.experiments.sweep", "neurodob.cli"} <= found
+
+
+def test_the_api_is_the_top_layer(tmp_path):
+    """The package ``__init__`` (the flat API) may import every layer; a module that takes a name from the API
+    (``from neurodob import rollout``) imports upwards, one that takes a submodule or ``__version__`` does not."""
+    assert _layer_of("neurodob") == "api" and LAYERS["api"] == max(LAYERS.values())
+    src = tmp_path / "m.py"
+    src.write_text("from neurodob import rollout\nfrom neurodob import interfaces, __version__\n")
+    found = {_resolve(n) for n in _imports(src, "neurodob.sim.m")}
+    assert found == {"neurodob", "neurodob.interfaces"}
