@@ -20,7 +20,7 @@ LAYERS = {
     "base": 0, "road": 1, "vehicle": 2, "sensing": 3, "learning": 3, "controllers": 4, "sim": 5, "tasks": 5,
     "experiments": 6, "commands": 7, "cli": 7, "api": 8,
 }
-BASE_MODULES = {"errors", "config", "seeding", "signals", "io", "interfaces", "plugins"}
+BASE_MODULES = {"errors", "config", "seeding", "signals", "io", "interfaces", "plugins", "gl"}
 CONSTANTS = {"neurodob.__version__"}   # names of the package that are constants, not the API
 
 
