@@ -137,7 +137,7 @@ def speed_metrics(traj: Trajectory, plant: Plant) -> dict:
 
 def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | None = None,
             duration_s: float | None = None, seed=0, shadow: dict | tuple = (), record_qpos: bool = True,
-            preview_m: float | None = None, sensors=None) -> Trajectory:
+            preview_m: float | None = None, sensors=None, kernel: bool | None = None) -> Trajectory:
     """Drive ``controller`` on ``road`` and return the :class:`Trajectory`.
 
     Parameters
@@ -160,6 +160,11 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
         :class:`neurodob.Driver`, a human who perceives the road itself --, ``obs`` and every metric stay the
         true state, and ``sensing`` records the measured and estimated e_y
         (:func:`neurodob.sensing.sensing_metrics`) and ``seen_obs``, the vector the controllers read.
+    kernel : None (default): the whole loop in one compiled call (:mod:`neurodob.sim.kernel`) when the run
+        qualifies (:func:`neurodob.sim.kernel.compiled_reason`), else the Python loop; False: the Python loop
+        (the reference); True: compiled, or :class:`InputError` saying why not. Both give the same trajectory
+        (tests/test_kernel.py); ``info["step_kernel"]`` says which ran (``compiled`` or ``python``), and
+        ``$NEURODOB_KERNEL=0`` sends every run to the Python loop.
     """
     require_type(plant, (Plant, PlantConfig), "rollout(plant)",
                  "pass a Plant or a PlantConfig (neurodob.vehicle.plant_config.load_plant(name))")
@@ -229,8 +234,19 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     observe = plant.observation
     termination = "time_limit"
     k = 0
+    why_python = "kernel=False" if kernel is False else None
+    if kernel is not False:
+        from neurodob.sim.kernel import compiled_reason, run_compiled
+
+        why_python = compiled_reason(controller, plant, shadow, sensors)
+        if kernel is True and why_python is not None:
+            raise InputError(f"rollout(kernel=True): this run cannot be compiled: {why_python}")
     t0 = time.perf_counter()
     try:
+        if why_python is None:
+            k, termination = run_compiled(controller, plant, n, preview_m, off_limit, obs, obs_log, cmd_log,
+                                          tyre_log, qpos_log, record_qpos)
+            n = k   # the Python loop below has nothing left to do
         while k < n:
             if sense is not None:
                 sense(obs)
@@ -271,6 +287,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
         "wall_time_s": wall,
         "realtime_factor": (k * dt) / wall if wall > 0 else None,
         "steps": k,
+        "step_kernel": "python" if why_python is not None else "compiled",
     }
     if sense is not None:
         info["sensors"] = sensors.name

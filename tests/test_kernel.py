@@ -1,0 +1,169 @@
+"""The compiled control step (neurodob.sim.kernel) against the Python loop of neurodob.sim.rollout (the reference).
+
+Stated tolerance: every logged signal (observations, commands, tyre states, qpos) and the state the run leaves
+in the plant and the controller are equal to the last bit (``np.array_equal``); the module promises 1e-12 at worst.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from neurodob.controllers import make_controller
+from neurodob.controllers.lqr import LQRController
+from neurodob.controllers.neurodob import NeuroDOBController
+from neurodob.errors import InputError
+from neurodob.learning.runtime import FoldedMLP
+from neurodob.road.geometry import load_road
+from neurodob.sim.rollout import rollout
+from neurodob.vehicle.bicycle import BicycleModel
+from neurodob.vehicle.plant import Plant
+from neurodob.vehicle.plant_config import load_plant
+
+GUSTS = {"wind.gust_force_n": 900.0, "wind.gust_interval_s": 3.0, "wind.gust_duration_s": 1.5, "wind.steady_force_n": 40.0}
+# Ackermann, drag and a crosswind centre of pressure ahead of and above the CG: every branch of the plant step
+CHASSIS = {"steering.ackermann": 0.5, "aero.drag_coefficient": 0.32, "aero.centre_of_pressure_m": 0.3,
+           "aero.centre_of_pressure_height_m": 0.6}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_plant("default").replace(**GUSTS)
+
+
+@pytest.fixture(scope="module")
+def plant(cfg):
+    return Plant(cfg, load_road("map1"))
+
+
+def tiny_neurodob(cfg, seed=0, mirror=False, linear=False, features=("e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr")):
+    """A NeuroDOB of a random folded 5-16-16-1 network with a compensation large enough to move the car."""
+    rng = np.random.default_rng(seed)
+    n = len(features)
+    Ws = [rng.standard_normal((16, n)) * 0.8, rng.standard_normal((16, 16)) * 0.3, rng.standard_normal((1, 16)) * 0.004]
+    bs = [rng.standard_normal(16) * 0.1, rng.standard_normal(16) * 0.1, np.array([0.0005])]
+    net = FoldedMLP(Ws, bs, features, linear=rng.standard_normal(n) * 0.01 if linear else None,
+                    mirror=-np.ones(n) if mirror else None)
+    model = BicycleModel.from_plant(cfg)
+    return NeuroDOBController(net, LQRController(model).K, epsilon1_rad=0.01, ts_s=model.ts_s)
+
+
+def both(ctrl, plant, **kw):
+    """(Python run, compiled run) of the same controller on the same plant and seed."""
+    a = rollout(ctrl, plant=plant, kernel=False, **kw)
+    state_a = plant_state(plant)
+    b = rollout(ctrl, plant=plant, kernel=True, **kw)
+    assert a.info["step_kernel"] == "python" and b.info["step_kernel"] == "compiled"
+    assert plant_state(plant) == state_a   # the plant is left exactly as the Python loop leaves it
+    return a, b
+
+
+def plant_state(p):
+    tr = p.tracker
+    return (p.time_s, p.steering.output, p.steering._i, tuple(p.steering._buf), p.speed_hold._integral_m,
+            p.wind.force_n, None if tr is None else (tr._i, tr.s_m, tr.e_y_m, tr.e_psi_rad, tr.curvature_1pm, tr.done),
+            p.data.qpos.tobytes(), p.data.qvel.tobytes(), p.tyres.state.tobytes())
+
+
+def assert_identical(a, b):
+    assert len(a) == len(b) and a.info["termination"] == b.info["termination"]
+    for name in ("obs", "steer_cmd_rad", "tyre", "qpos"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and np.array_equal(x, y), (name, float(np.max(np.abs(x - y))))
+
+
+@pytest.mark.parametrize("name", ["lqr", "lqr-ff", "dob", "dob-known-curvature", "lqr-ff-dob"])
+def test_compiled_run_equals_the_python_run_bit_for_bit_over_60_s_with_gusts(name, cfg, plant):
+    ctrl = make_controller(name, plant=cfg)
+    a, b = both(ctrl, plant, duration_s=60.0, seed=11)
+    assert len(a) == 6000 and a.info["termination"] == "time_limit"
+    assert_identical(a, b)
+    assert np.ptp(a.obs[:, 0]) > 0.01   # the gusts moved the car: the comparison is not of a car at rest
+    if hasattr(ctrl, "observer"):       # the observer's state after the run is the Python one's
+        o = ctrl.observer
+        after_compiled = (tuple(o._stages), o._prev, o.d_hat, o.d_raw)
+        rollout(ctrl, plant=plant, kernel=False, duration_s=60.0, seed=11)
+        assert (tuple(o._stages), o._prev, o.d_hat, o.d_raw) == after_compiled and o.d_hat != 0.0
+
+
+@pytest.mark.parametrize("variant", [{}, {"mirror": True}, {"linear": True},
+                                     {"features": ("e_psi", "e_y", "speed", "delta_lqr", "e_psi_dot")}])
+def test_compiled_neurodob_equals_the_python_run_bit_for_bit(variant, cfg, plant):
+    ctrl = tiny_neurodob(cfg, **variant)
+    a, b = both(ctrl, plant, duration_s=40.0, seed=5)
+    assert_identical(a, b)
+    last = (ctrl.last_delta_c, ctrl.last_delta_lqr, ctrl.nonfinite_inputs)
+    rollout(ctrl, plant=plant, kernel=False, duration_s=40.0, seed=5)
+    assert (ctrl.last_delta_c, ctrl.last_delta_lqr, ctrl.nonfinite_inputs) == last
+    lqr = rollout(make_controller("lqr", plant=cfg), plant=plant, duration_s=40.0, seed=5)
+    assert np.max(np.abs(a.steer_cmd_rad - lqr.steer_cmd_rad)) > 1e-3   # the network acts
+
+
+def test_every_chassis_branch_compiles_bit_for_bit():
+    cfg = load_plant("default").replace(**GUSTS, **CHASSIS)
+    p = Plant(cfg, load_road("map3"))
+    a, b = both(make_controller("lqr-ff-dob", plant=cfg), p, duration_s=30.0, seed=2)
+    assert_identical(a, b)
+
+
+def test_terminations_match_end_of_road_and_off_road(cfg):
+    p = Plant(load_plant("default"), load_road("map2"))
+    a, b = both(make_controller("lqr", plant=p.cfg), p, record_qpos=False, duration_s=p.road_time_s() + 5.0)
+    assert a.info["termination"] == "end_of_road" and len(a) > 9000
+    assert_identical(a, b)
+    unstable = make_controller("lqr", plant=p.cfg)
+    unstable._k1 = -unstable._k1   # positive feedback on e_y, with gusts: the car leaves the road
+    p = Plant(cfg, load_road("map2"))
+    a, b = both(unstable, p, duration_s=60.0, seed=4)
+    assert a.info["termination"] == "off_road" and len(a) < 6000
+    assert_identical(a, b)
+
+
+def test_open_ground_runs_compiled(cfg):
+    p = Plant(cfg, None)
+    a, b = both(make_controller("lqr", plant=cfg), p, duration_s=5.0, seed=1)
+    assert_identical(a, b)
+
+
+def test_a_non_finite_command_raises_the_same_line_on_both_paths(cfg, plant):
+    ctrl = make_controller("lqr", plant=cfg)
+    ctrl._k1 = math.nan
+    msgs = []
+    for kernel in (False, True):
+        with pytest.raises(InputError) as exc:
+            rollout(ctrl, plant=plant, duration_s=1.0, kernel=kernel)
+        msgs.append(str(exc.value))
+    assert msgs[0] == msgs[1] and "steering command must be finite, got nan" in msgs[0]
+
+
+class MyController(LQRController):
+    """A plug-in: a subclass whose step the kernel cannot know."""
+
+    def step(self, obs):
+        return 0.9 * super().step(obs)
+
+
+def test_plug_ins_and_what_the_kernel_does_not_cover_run_in_python(cfg, plant):
+    from neurodob.sim.kernel import compiled_reason
+
+    mine = MyController(BicycleModel.from_plant(cfg))
+    tr = rollout(mine, plant=plant, duration_s=2.0)
+    assert tr.info["step_kernel"] == "python" and "not one of the compiled kinds" in compiled_reason(mine, plant)
+    with pytest.raises(InputError, match="cannot be compiled: controller MyController"):
+        rollout(mine, plant=plant, duration_s=1.0, kernel=True)
+    lqr = make_controller("lqr", plant=cfg)
+    assert compiled_reason(lqr, plant) is None
+    assert "shadow" in compiled_reason(lqr, plant, shadow={"d": lqr})
+    tr = rollout(lqr, plant=plant, duration_s=1.0, shadow={"again": make_controller("lqr", plant=cfg)})
+    assert tr.info["step_kernel"] == "python"
+    hist = tiny_neurodob(cfg, features=("e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr", "e_y_ago_0.1s"))
+    assert "history" in compiled_reason(hist, plant)
+    split = Plant(cfg, load_road("split_mu"))
+    assert compiled_reason(lqr, split) is not None
+
+
+def test_the_environment_variable_sends_runs_to_python(cfg, plant, monkeypatch):
+    monkeypatch.setenv("NEURODOB_KERNEL", "0")
+    tr = rollout(make_controller("lqr", plant=cfg), plant=plant, duration_s=1.0)
+    assert tr.info["step_kernel"] == "python"
