@@ -12,6 +12,11 @@ linear-history, mlp-history: :data:`neurodob.sim.aggregation.RECIPES`); ``--conf
 Writes ``--out`` (the selected round's checkpoint, with the per-round table under ``learn``) and,
 beside it in ``<out>.rounds/``, every round's datasets and model (each written atomically as soon as
 it exists) and ``summary.json``.
+
+``--log FILE`` instead (repeatable; datasets from ``collect`` or ``import-log``): offline behaviour
+cloning where no driver can be queried (:mod:`neurodob.sim.offline`): the same candidate recipes,
+chosen on the held-out end of each log (``--validation-fraction``), in closed loop when ``--road``
+names the road the log was driven on, else open loop. Candidates go to ``<out>.rounds/``.
 """
 from __future__ import annotations
 
@@ -19,10 +24,15 @@ HELP = "train NeuroDOB by closed-loop data aggregation (round 0 = the paper's re
 
 
 def configure(parser) -> None:
-    parser.add_argument("--road", action="append", required=True, metavar="ROAD",
-                        help="training road (built-in name or YAML); repeat for several")
-    parser.add_argument("--driver", required=True, metavar="D",
+    parser.add_argument("--road", action="append", default=None, metavar="ROAD",
+                        help="training road (built-in name or YAML); repeat for several. With --log: the road the "
+                             "log was driven on (optional; gives the closed-loop validation)")
+    parser.add_argument("--driver", default=None, metavar="D",
                         help="driver profile (D0 ... D9), YAML file, or plug-in FILE.py:Class / package.module:Class")
+    parser.add_argument("--log", action="append", default=None, metavar="FILE",
+                        help="learn offline from a logged drive (.npz dataset) instead of a driver; repeat for several")
+    parser.add_argument("--validation-fraction", type=float, default=0.3, metavar="F",
+                        help="with --log: the held-out end of each log that chooses the recipe (default 0.3)")
     parser.add_argument("--validation-road", action="append", default=None, metavar="ROAD",
                         help="validation road (built-in name or YAML); repeat for several (default: seeded roads "
                              "of each training road's family)")
@@ -30,8 +40,8 @@ def configure(parser) -> None:
                         help="candidate recipe, chosen on validation; repeat for several (default: all of "
                              "linear, linear-history, mlp-history)")
     parser.add_argument("--out", required=True, metavar="MODEL", help="checkpoint to write (the selected round)")
-    parser.add_argument("--rounds", type=int, default=3, metavar="N", help="rounds in all, round 0 included (default 3)")
-    parser.add_argument("--method", default="dagger", metavar="M", help="dagger (default) or dart")
+    parser.add_argument("--rounds", type=int, default=None, metavar="N", help="rounds in all, round 0 included (default 3)")
+    parser.add_argument("--method", default=None, metavar="M", help="dagger (default) or dart")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the drives and the training (default 0)")
     parser.add_argument("--plant", default="default", metavar="P", help="plant profile or YAML file (default: default)")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
@@ -52,6 +62,53 @@ def _rounds_dir(out):
     return p.with_name(p.name + ".rounds")
 
 
+def run_log(args) -> int:
+    """``--log``: offline behaviour cloning (:func:`neurodob.sim.offline.learn_from_log`)."""
+    from neurodob.config import check_range
+    from neurodob.errors import ConfigError
+    from neurodob.io import atomic_write, json_text, output
+    from neurodob.learning.dataset import load_dataset
+    from neurodob.road.geometry import load_road
+    from neurodob.vehicle.plant_config import load_plant
+
+    for flag, given in (("--driver", args.driver), ("--rounds", args.rounds), ("--method", args.method),
+                        ("--beta", args.beta), ("--validation-road", args.validation_road), ("--config", args.config),
+                        ("--sensors", args.sensors), ("--duration", args.duration)):
+        if given is not None:
+            raise ConfigError("not with --log (a log has no driver to query: no rounds, no drives of its own)",
+                              field=flag)
+    if args.road and len(args.road) > 1:
+        raise ConfigError("with --log, give at most one road (the one the logs were driven on)", field="--road")
+    check_range("--seed", args.seed, 0, 2**63 - 1)
+    check_range("--validation-fraction", args.validation_fraction, 0.05, 0.8)
+    rounds_dir = _rounds_dir(args.out)
+    with output(args.out, inputs=[*args.log, *(args.road or []), args.plant], what="--out") as out:
+        logs = [load_dataset(p) for p in args.log]
+        road = load_road(args.road[0]) if args.road else None
+        plant = load_plant(args.plant)
+        from neurodob.commands.train import warn_local_stability
+        from neurodob.learning.train import save_checkpoint
+        from neurodob.sim.offline import learn_from_log
+
+        ckpt = learn_from_log(logs, plant, rounds_dir, recipes=args.recipe, validation_fraction=args.validation_fraction,
+                              seed=args.seed, road=road)
+        save_checkpoint(ckpt, out.path)
+    info = ckpt["learn"]
+    atomic_write(rounds_dir / "summary.json", lambda fh: fh.write(json_text(info, indent=1)), mode="w")
+    sp = info["split"]
+    print(f"logs: {', '.join(map(str, info['logs']))}; training: the first {1 - sp['validation_fraction']:.0%} of each "
+          f"({sp['train_rows']} rows), validation: the rest after {sp['gap_s']:g} s ({sp['validation_rows']} rows)"
+          + (f", closed loop on {info['road']}" if info["road"] else ", open loop (no --road)"))
+    for name, sc in info["recipes"].items():
+        cl = f", {sc['rmse_e_y_vs_log_m']:.4f} m e_y from the log in closed loop" if "rmse_e_y_vs_log_m" in sc else ""
+        print(f"recipe {name}: {sc['rmse_steer_rad']:.5f} rad steering RMS from the log on validation{cl}"
+              + (" (chosen)" if name == info["recipe"] else ""))
+    print(f"wrote {args.out} (recipe {info['recipe']}: {info['model_path']}"
+          f"{', history inputs' if info['history_inputs'] else ''}; chosen by {info['chosen_by']})")
+    warn_local_stability(ckpt, args.out)
+    return 0
+
+
 def run(args) -> int:
     from neurodob.config import check_range
     from neurodob.controllers.driver import load_driver
@@ -60,6 +117,13 @@ def run(args) -> int:
     from neurodob.road.geometry import load_road
     from neurodob.vehicle.plant_config import load_plant
 
+    if args.log:
+        return run_log(args)
+    if not args.road or args.driver is None:
+        raise ConfigError("give --road and --driver (or --log FILE to learn from a logged drive)",
+                          field="--road" if not args.road else "--driver")
+    args.rounds = 3 if args.rounds is None else args.rounds
+    args.method = args.method or "dagger"
     check_range("--seed", args.seed, 0, 2**63 - 1)
     if args.method not in ("dagger", "dart"):
         raise ConfigError("unknown method; allowed: dagger, dart", field="--method", value=args.method)
