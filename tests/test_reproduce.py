@@ -80,10 +80,15 @@ def test_quick_closed_loop_section_reports_both_recipes_and_the_targets(quick_ru
     _, out = quick_run
     m = json.loads((out / "metrics.json").read_text())
     cl = m["closed_loop"]
-    D = cl["drivers"]
-    for key in ("ours", "paper"):
+    D, P = cl["drivers"], cl["paper_drivers"]
+    assert D == [*P, *m["config"]["family_drivers"]] and len(D) > len(P)   # ours imitates the other families too
+    for key, rows in (("ours", D), ("paper", P)):
         M = cl["personalisation"][key]
-        assert len(M) == len(D) and all(len(r) == len(D) and all(math.isfinite(v) and v >= 0 for v in r) for r in M)
+        assert len(M) == len(rows) and all(len(r) == len(rows) and all(math.isfinite(v) and v >= 0 for v in r) for r in M)
+    # every driver's distance on the seeded test roads, and the targets of the issue (D1-D9 style) for each
+    assert len(cl["test_roads"]) == m["config"]["closed_loop_test_roads"] >= 1
+    for d in D:
+        assert math.isfinite(cl["per_driver"][d]["test_roads"]["mean"]) and math.isfinite(cl["per_driver"][d]["lqr_test_roads"]["mean"])
     # our D0 model drives map2 closer to D0's own drive than plain LQR does
     assert cl["per_driver"]["D0"]["ours"]["mean"] < cl["per_driver"]["D0"]["lqr"]["mean"]
     for case in ("case1", "case2", "case3"):
@@ -93,6 +98,7 @@ def test_quick_closed_loop_section_reports_both_recipes_and_the_targets(quick_ru
     report = (out / "report.md").read_text()
     assert "## Closed loop: the paper's recipe and ours" in report and "### Targets" in report
     assert report.count("**met**") + report.count("**not met**") >= 8
+    assert "noise floor" in report and "no returned model is worse on validation than its round 0" in report
     assert (out / "fig_closed_loop_e_y.png").stat().st_size > 1000
 
 

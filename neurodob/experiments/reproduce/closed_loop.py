@@ -2,8 +2,10 @@
 
 **Ours** (:func:`neurodob.sim.aggregation.learn`: the recipe chosen per driver on validation roads --
 seeded roads of the training road's family -- among the linear and linear-history laws, synchronised
-DAgger rounds kept only when they improve validation): for every training seed, D0 on map1 (Cases 1 and 2) and on map3 (Case 3) and D1, D2, D3 on map1,
-each with ``rounds`` rounds of DAgger (round 0 is the paper's data recipe: the driver's own 100 s).
+DAgger rounds kept only when they improve validation): for every training seed, D0 on map1 (Cases 1 and 2) and on
+map3 (Case 3) and every other built-in driver on map1 -- D1-D3 (the preview follower) and D4-D9 (the two-point,
+intermittent and optimal-preview families, ``ReproduceConfig.family_drivers``) -- each with ``rounds`` rounds of
+DAgger (round 0 is the paper's data recipe: the driver's own 100 s).
 **The paper's recipe**: the models the main pipeline trains (D0 on map1 and map3 for every seed,
 one model per driver on map1 with the base seed).
 
@@ -12,10 +14,12 @@ Measured, all in closed loop on the default plant:
 * Cases 1-3 for both recipes (every seed), and the e_y/e_psi ranges of the training states of each
   case (the driver's drive for the paper's recipe, all aggregated rounds for ours) beside the range
   the test drive visits;
-* on map2 (held out), every personal model of both recipes, plain LQR, and every driver itself with
-  and without its noise, for every seed: ``rmse_e_y_vs_driver_m`` of model i against driver j's quiet
-  drive (the closed-loop personalisation matrix), |e_y|, ``steer_power_above_2hz_fraction``, the
-  steering-rate RMS against the driver's own;
+* on map2 (held out), every personal model of both recipes (the paper's: D0-D3), plain LQR, and every
+  driver itself with and without its noise, for every seed: ``rmse_e_y_vs_driver_m`` of model i
+  against driver j's quiet drive (the closed-loop personalisation matrix, D0-D9 for ours), |e_y|,
+  ``steer_power_above_2hz_fraction``, the steering-rate RMS against the driver's own;
+* on ``closed_loop_test_roads`` seeded roads of map2's family (:func:`seeded_test_roads`; seeds apart
+  from the validation roads'), our model and LQR against each driver's quiet drive;
 * the local-linear check (:mod:`neurodob.learning.safeguard`) of every personal model of both recipes:
   at its training states and along its map2 run.
 
@@ -173,6 +177,31 @@ def _rounds(c) -> int:
     return 2 if c.quick else 3
 
 
+def ours_drivers(c) -> tuple:
+    """The drivers our learner imitates: the paper's personal drivers, then the other families'."""
+    return tuple(c.drivers) + tuple(d for d in c.family_drivers if d not in c.drivers)
+
+
+def seeded_test_roads(c, out: Path) -> list[str]:
+    """``c.closed_loop_test_roads`` seeded roads of the test road's family, written as road files under
+    ``out/roads`` (their paths returned). Seeds from ``SeedSequence([base_seed, 0x74657374])`` ("test"),
+    apart from the learner's validation roads ("val")."""
+    import dataclasses
+
+    from neurodob.io import atomic_write
+    from neurodob.road.geometry import generate_road_spec, load_road, road_family, road_spec_to_yaml
+
+    fam = road_family(load_road(c.personal_test_road))
+    ss = np.random.SeedSequence([int(c.base_seed), 0x74657374])
+    paths = []
+    for j, child in enumerate(ss.spawn(c.closed_loop_test_roads)):
+        name = f"{c.personal_test_road}_test{j}"
+        spec = generate_road_spec(dataclasses.replace(fam, name=name), child)
+        text = road_spec_to_yaml(spec, f"seeded test road {j} of {c.personal_test_road}'s family (closed-loop section)")
+        paths.append(str(atomic_write(Path(out) / "roads" / f"{name}.yaml", lambda fh: fh.write(text), mode="w")))
+    return paths
+
+
 def learn_stage(c, seeds: list, workers=None, progress: bool = True, out: Path | None = None) -> dict:
     """Our models: ``learn`` for every driver on the personal training road and for the case driver on
     map3, every seed; returns ``{(driver, road, seed): record}`` (its wall and CPU time under ``"timing_s"``)."""
@@ -182,7 +211,7 @@ def learn_stage(c, seeds: list, workers=None, progress: bool = True, out: Path |
 
     t0, c0 = time.perf_counter(), _cpu()
     out = Path(out or ".")
-    keys = [(d, c.personal_train_road, s) for s in seeds for d in c.drivers] + [(c.driver, "map3", s) for s in seeds]
+    keys = [(d, c.personal_train_road, s) for s in seeds for d in ours_drivers(c)] + [(c.driver, "map3", s) for s in seeds]
     jobs = [LearnJob(driver=d, road=r, plant=c.plant, seed=s, rounds=_rounds(c), duration_s=c.collect_duration_s,
                      out=str(out / "models" / f"ours_{r}_{d}_s{s}.pt")) for d, r, s in keys]
     learned = dict(zip(keys, parallel_map(learn_job, jobs, workers, "learn", progress)))
@@ -209,16 +238,23 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
     learn_keys = [k for k in learned if k != "timing_s"]
 
     paper_personal = {d: personal_models[d]["path"] for d in c.drivers}
+    D = list(ours_drivers(c))
+    test_roads = seeded_test_roads(c, out or Path("."))
+    T_test = c.closed_loop_test_road_duration_s
     djobs = []
     for s in seeds:
-        for d in c.drivers:
+        for d in D:
             djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=learned[(d, train_road, s)]["path"],
                                   driver=d))
             djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=True))
             djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=False))
-            if s == seeds[0]:
+            if s == seeds[0] and d in paper_personal:
                 djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=paper_personal[d], driver=d))
+            for tr in test_roads:
+                djobs.append(DriveJob(tr, c.plant, s, T_test, "model", model=learned[(d, train_road, s)]["path"], driver=d))
+                djobs.append(DriveJob(tr, c.plant, s, T_test, "driver", driver=d, quiet=True))
         djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "lqr"))
+        djobs += [DriveJob(tr, c.plant, s, T_test, "lqr") for tr in test_roads]
         # the cases, ours: Case 1 (map1 model on map1), Case 3 (map3 model on map2); Case 2 is the D0 drive above
         djobs.append(DriveJob("map1", c.plant, s, c.eval_duration_s, "model", model=learned[(c.driver, "map1", s)]["path"],
                               driver=c.driver))
@@ -246,7 +282,7 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
         return r
 
     # personalisation matrices (mean over seeds for ours, the base seed for the paper's), LQR row
-    D = list(c.drivers)
+    P = list(c.drivers)   # the paper's recipe's personal models exist for these
     ours_M = np.zeros((len(D), len(D)))
     for i, di in enumerate(D):
         for j, dj in enumerate(D):
@@ -256,15 +292,18 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
                                     for s in seeds])
     paper_M = np.array([[distance(traj(road=test_road, seed=seeds[0], kind="model", model=paper_personal[di])["trajectory"],
                                   traj(road=test_road, seed=seeds[0], kind="driver", driver=dj, quiet=True)["trajectory"])[0]
-                         for dj in D] for di in D])
+                         for dj in P] for di in P])
     lqr_row = [float(np.mean([distance(traj(road=test_road, seed=s, kind="lqr")["trajectory"],
                                        traj(road=test_road, seed=s, kind="driver", driver=dj, quiet=True)["trajectory"])[0]
                               for s in seeds])) for dj in D]
 
+    from neurodob.controllers.driver import load_driver
+
+    families = {d: getattr(load_driver(d), "model", "preview") for d in D}
     per_driver = {}
     for j, d in enumerate(D):
         rows = {"ours": [], "lqr": [], "floor": [], "noisy": [], "rate": [], "rate_driver": [], "rate_driver_quiet": [],
-                "max_abs_e_y": [], "hf": [], "rmse_e_y": []}
+                "max_abs_e_y": [], "hf": [], "rmse_e_y": [], "driver_max_abs_e_y": [], "test_roads": [], "lqr_test_roads": []}
         for s in seeds:
             mine = traj(road=test_road, seed=s, kind="model", model=learned[(d, train_road, s)]["path"])
             q = traj(road=test_road, seed=s, kind="driver", driver=d, quiet=True)
@@ -279,11 +318,20 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
             rows["max_abs_e_y"].append(mine["metrics"]["max_abs_e_y_m"])
             rows["hf"].append(mine["metrics"]["steer_power_above_2hz_fraction"])
             rows["rmse_e_y"].append(mine["metrics"]["rmse_e_y_m"])
-        pm = traj(road=test_road, seed=seeds[0], kind="model", model=paper_personal[d])
+            rows["driver_max_abs_e_y"].append(n["metrics"]["max_abs_e_y_m"])
+            for tr in test_roads:
+                qt = traj(road=tr, seed=s, kind="driver", driver=d, quiet=True)["trajectory"]
+                rows["test_roads"].append(distance(traj(road=tr, seed=s, kind="model",
+                                                        model=learned[(d, train_road, s)]["path"])["trajectory"], qt)[0])
+                rows["lqr_test_roads"].append(distance(traj(road=tr, seed=s, kind="lqr")["trajectory"], qt)[0])
         per_driver[d] = {k: _stats(v) for k, v in rows.items()}
-        per_driver[d]["paper"] = {"rmse_e_y_vs_driver_m": float(paper_M[j, j]), **{
-            k: pm["metrics"][k] for k in ("rmse_e_y_m", "max_abs_e_y_m", "rms_steer_rate_radps",
-                                          "steer_power_above_2hz_fraction", "termination")}}
+        per_driver[d]["family"] = families[d]
+        per_driver[d]["paper"] = None
+        if d in paper_personal:
+            pm = traj(road=test_road, seed=seeds[0], kind="model", model=paper_personal[d])
+            per_driver[d]["paper"] = {"rmse_e_y_vs_driver_m": float(paper_M[P.index(d), P.index(d)]), **{
+                k: pm["metrics"][k] for k in ("rmse_e_y_m", "max_abs_e_y_m", "rms_steer_rate_radps",
+                                              "steer_power_above_2hz_fraction", "termination")}}
         per_driver[d]["ours_termination"] = [traj(road=test_road, seed=s, kind="model",
                                                   model=learned[(d, train_road, s)]["path"])["metrics"]["termination"]
                                              for s in seeds]
@@ -304,7 +352,7 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
 
     # e_y along the test road for the figure (base seed): each driver's quiet drive, its model of each recipe, LQR
     series = {}
-    for d in D:
+    for d in P:
         for name, r in (("driver", traj(road=test_road, seed=seeds[0], kind="driver", driver=d, quiet=True)),
                         (_OURS, traj(road=test_road, seed=seeds[0], kind="model", model=learned[(d, train_road, seeds[0])]["path"])),
                         (_PAPER, traj(road=test_road, seed=seeds[0], kind="model", model=paper_personal[d]))):
@@ -325,9 +373,16 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
                                     for k in range(rounds)] for d, r in pairs}
     selected = {f"{d} on {r}": [learned[(d, r, s)]["selected_round"] for s in seeds] for d, r in pairs}
     recipes = {f"{d} on {r}": [learned[(d, r, s)]["recipe"] for s in seeds] for d, r in pairs}
-    stability = {_PAPER: dict(zip(D, stab[:len(D)])), _OURS: dict(zip(D, stab[len(D):]))}
+    stability = {_PAPER: dict(zip(P, stab[:len(P)])), _OURS: dict(zip(P, stab[len(P):]))}
+    worse_than_round0 = {f"{d} on {r} s{s}": [learned[(d, r, s)]["rounds"][k]["rmse_e_y_vs_driver_m"]
+                                               for k in (0, learned[(d, r, s)]["selected_round"])]
+                         for d, r, s in learn_keys
+                         if learned[(d, r, s)]["rounds"][learned[(d, r, s)]["selected_round"]]["rmse_e_y_vs_driver_m"]
+                         > learned[(d, r, s)]["rounds"][0]["rmse_e_y_vs_driver_m"]}
     return {"closed_loop": {
-        "drivers": D, "train_road": train_road, "test_road": test_road, "rounds": rounds, "seeds": list(seeds),
+        "drivers": D, "paper_drivers": P, "train_road": train_road, "test_road": test_road, "rounds": rounds,
+        "seeds": list(seeds), "test_roads": [Path(t).stem for t in test_roads], "test_road_duration_s": T_test,
+        "returned_worse_than_round0_on_validation": worse_than_round0,
         "personalisation": {"ours": ours_M.tolist(), "paper": paper_M.tolist(), "lqr": lqr_row,
                             "ours_diagonal_smallest": _diag(ours_M), "paper_diagonal_smallest": _diag(paper_M)},
         "per_driver": per_driver, "cases": cases, "stability": stability, "series": series,
@@ -364,12 +419,16 @@ def targets(m: dict) -> list[dict]:
         if d == m["config"]["driver"]:
             continue
         pd = cl["per_driver"][d]
-        lim = max(0.5 * pd["lqr"]["mean"], 0.01)
-        out.append({"target": f"{d}: rmse_e_y_vs_driver_m <= max(LQR's / 2, 0.01 m) = {lim:.4f} m",
-                    "value": f"{_ms(pd['ours'])} m (LQR {pd['lqr']['mean']:.4f} m)", "met": pd["ours"]["mean"] <= lim})
-        out.append({"target": f"{d}: |e_y| <= 1.0 m throughout", "value": f"max {pd['max_abs_e_y']['max']:.3f} m",
-                    "met": pd["max_abs_e_y"]["max"] <= 1.0 and all(t in ("time_limit", "end_of_road")
-                                                                   for t in pd["ours_termination"])})
+        lim = max(3.0 * pd["floor"]["mean"], 0.2 * pd["lqr"]["mean"])
+        out.append({"target": f"{d} ({pd['family']}): distance to the driver on {cl['test_road']} <= max(3 x its noise floor, "
+                              f"0.2 x LQR's) = {lim:.4f} m",
+                    "value": f"{_ms(pd['ours'])} m (floor {pd['floor']['mean']:.4f} m, LQR {pd['lqr']['mean']:.4f} m)",
+                    "met": pd["ours"]["mean"] <= lim})
+        lim_ey = pd["driver_max_abs_e_y"]["max"] + 0.2
+        out.append({"target": f"{d}: max |e_y| <= the driver's own max + 0.2 m = {lim_ey:.3f} m, never leaving the road",
+                    "value": f"max {pd['max_abs_e_y']['max']:.3f} m",
+                    "met": pd["max_abs_e_y"]["max"] <= lim_ey and all(t in ("time_limit", "end_of_road")
+                                                                      for t in pd["ours_termination"])})
         out.append({"target": f"{d}: steer_power_above_2hz_fraction < 0.01", "value": f"max {pd['hf']['max']:.2e}",
                     "met": pd["hf"]["max"] < 0.01})
         ratio = pd["rate"]["mean"] / pd["rate_driver"]["mean"]
@@ -378,10 +437,16 @@ def targets(m: dict) -> list[dict]:
                     "value": f"{ratio:.2f} x the driver's drive ({ratio_q:.2f} x its noise-free drive)",
                     "met": ratio <= 1.5})
     p = cl["personalisation"]
-    out.append({"target": "closed-loop personalisation: diagonal smallest in 4 of 4 columns",
-                "value": f"{sum(p['ours_diagonal_smallest'])} of {len(p['ours_diagonal_smallest'])} (paper's recipe: "
-                         f"{sum(p['paper_diagonal_smallest'])})",
-                "met": all(p["ours_diagonal_smallest"]) and len(p["ours_diagonal_smallest"]) == 4})
+    n = len(cl["drivers"])
+    out.append({"target": f"closed-loop personalisation: diagonal smallest in every column ({n} of {n})",
+                "value": f"{sum(p['ours_diagonal_smallest'])} of {len(p['ours_diagonal_smallest'])} (paper's recipe, "
+                         f"{', '.join(cl['paper_drivers'])}: {sum(p['paper_diagonal_smallest'])} of "
+                         f"{len(p['paper_diagonal_smallest'])})",
+                "met": all(p["ours_diagonal_smallest"]) and len(p["ours_diagonal_smallest"]) == n})
+    bad = cl["returned_worse_than_round0_on_validation"]
+    out.append({"target": "no returned model is worse on validation than its round 0",
+                "value": f"{len(bad)} of {sum(len(v) for v in cl['selected_round'].values())} models"
+                         + (f" ({', '.join(bad)})" if bad else ""), "met": not bad})
     c3 = cl["cases"]["case3"]["ours_rmse_e_y_m"]
     lqr3 = float(np.mean(m["cases"]["case3"]["controllers"]["lqr"]["rmse_e_y_m"]))
     out.append({"target": "Case 3, ours: e_y RMSE <= 0.005 m on map2",
@@ -448,31 +513,43 @@ def report_lines(m: dict) -> list[str]:
     for key, row in cl["rounds_on_validation_m"].items():
         L.append(f"| {key} | " + " | ".join(f"{v:.4f} m" for v in row) + f" | {cl['selected_round'][key]} | "
                  f"{', '.join(cl['recipe'][key])} |")
+    P = cl["paper_drivers"]
+    tests = cl["test_roads"]
+    fams = ", ".join(f"{d} ({cl['per_driver'][d]['family']})" for d in D)
     L += ["", f"### Drivers on {te} (models trained on {tr}, {te} never seen)", "",
-          "| driver | ours: distance to the driver [m] | paper's recipe [m] | plain LQR [m] | driver's noisy drive (floor) [m] | "
-          "ours: max abs e_y [m] | ours: power above 2 Hz | ours: steer rate / driver's |",
-          "|---|---|---|---|---|---|---|---|"]
+          f"Every built-in driver: {fams}. The last column: "
+          f"the same distance on {len(tests)} seeded road(s) of {te}'s family ({', '.join(tests)}; "
+          f"{_f(cl['test_road_duration_s'], 0)} s each), never seen by the learner; the paper's recipe is run for "
+          f"{', '.join(P)} only.", "",
+          "| driver | family | ours: distance to the driver [m] | paper's recipe [m] | plain LQR [m] | driver's noisy drive (floor) [m] | "
+          "ours: max abs e_y [m] (driver's) | ours: power above 2 Hz | ours: steer rate / driver's | "
+          "seeded test roads: ours / LQR [m] |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for d in D:
         pd = cl["per_driver"][d]
-        L.append(f"| {d} | {_ms(pd['ours'])} | {pd['paper']['rmse_e_y_vs_driver_m']:.4f} | {_ms(pd['lqr'])} | "
-                 f"{_ms(pd['floor'])} | {pd['max_abs_e_y']['max']:.3f} | {pd['hf']['max']:.1e} | "
-                 f"{pd['rate']['mean'] / pd['rate_driver']['mean']:.2f} (noise-free: {pd['rate']['mean'] / pd['rate_driver_quiet']['mean']:.2f}) |")
+        paper = _f(pd["paper"]["rmse_e_y_vs_driver_m"]) if pd["paper"] else "n/a"
+        L.append(f"| {d} | {pd['family']} | {_ms(pd['ours'])} | {paper} | {_ms(pd['lqr'])} | "
+                 f"{_ms(pd['floor'])} | {pd['max_abs_e_y']['max']:.3f} ({pd['driver_max_abs_e_y']['max']:.3f}) | "
+                 f"{pd['hf']['max']:.1e} | "
+                 f"{pd['rate']['mean'] / pd['rate_driver']['mean']:.2f} (noise-free: {pd['rate']['mean'] / pd['rate_driver_quiet']['mean']:.2f}) | "
+                 f"{_ms(pd['test_roads'])} / {_ms(pd['lqr_test_roads'])} |")
     p = cl["personalisation"]
-    for key, title in (("ours", "ours (mean over seeds)"), ("paper", "the paper's recipe (base seed)")):
+    for key, title, rows in (("ours", "ours (mean over seeds)", D), ("paper", "the paper's recipe (base seed)", P)):
         M = np.asarray(p[key])
         L += ["", f"Closed-loop personalisation, {title}: rmse_e_y_vs_driver_m [mm] of model i (row) driving {te} "
               "against driver j's (column) own drive; bold: the smallest in its column.", "",
-              "| model \\ driver | " + " | ".join(D) + " |", "|---|" + "---|" * len(D)]
-        for i, di in enumerate(D):
-            cells = [f"**{M[i, j] * 1e3:.2f}**" if int(np.argmin(M[:, j])) == i else f"{M[i, j] * 1e3:.2f}" for j in range(len(D))]
+              "| model \\ driver | " + " | ".join(rows) + " |", "|---|" + "---|" * len(rows)]
+        for i, di in enumerate(rows):
+            cells = [f"**{M[i, j] * 1e3:.2f}**" if int(np.argmin(M[:, j])) == i else f"{M[i, j] * 1e3:.2f}"
+                     for j in range(len(rows))]
             L.append(f"| {di} | " + " | ".join(cells) + " |")
-        L.append("| plain LQR | " + " | ".join(f"{v * 1e3:.2f}" for v in p["lqr"]) + " |")
-        L += ["", f"Diagonal smallest in {sum(p[key + '_diagonal_smallest'])} of {len(D)} columns."]
+        L.append("| plain LQR | " + " | ".join(f"{p['lqr'][D.index(dj)] * 1e3:.2f}" for dj in rows) + " |")
+        L += ["", f"Diagonal smallest in {sum(p[key + '_diagonal_smallest'])} of {len(rows)} columns."]
     L += ["", "### Local-linear check (network Jacobian, the plant's actuator delay and lag)", "",
           "| driver | paper's recipe: max radius, training states | fraction >= 1 | along its map2 run | fraction >= 1 | "
           "ours: max radius, training states | fraction >= 1 | along its map2 run | fraction >= 1 |",
           "|---|---|---|---|---|---|---|---|---|"]
-    for d in D:
+    for d in P:
         a, b = cl["stability"][_PAPER][d], cl["stability"][_OURS][d]
         L.append(f"| {d} | {_f(a['training']['local_spectral_radius_max'])} | {_f(a['training']['fraction_radius_at_least_1'], 3)} | "
                  f"{_f(a['closed_loop']['local_spectral_radius_max'])} | {_f(a['closed_loop']['fraction_radius_at_least_1'], 3)} | "
@@ -487,22 +564,35 @@ def report_lines(m: dict) -> list[str]:
 def discussion(m: dict) -> list[str]:
     """Sentences computed from the metrics (nothing here is printed whatever the numbers say)."""
     cl = m["closed_loop"]
-    D, te = cl["drivers"], cl["test_road"]
+    D, P, te = cl["drivers"], cl["paper_drivers"], cl["test_road"]
     out = []
-    better = [d for d in D if cl["per_driver"][d]["ours"]["mean"] < cl["per_driver"][d]["paper"]["rmse_e_y_vs_driver_m"]]
+    better = [d for d in P if cl["per_driver"][d]["ours"]["mean"] < cl["per_driver"][d]["paper"]["rmse_e_y_vs_driver_m"]]
     ratios = {d: cl["per_driver"][d]["ours"]["mean"] / cl["per_driver"][d]["lqr"]["mean"] for d in D
               if cl["per_driver"][d]["lqr"]["mean"]}
     out.append(f"- On {te}, our model is closer to its own driver than the paper's recipe's model for "
-               f"{len(better)} of {len(D)} drivers ({', '.join(better) or 'none'}); its distance is "
+               f"{len(better)} of {len(P)} drivers ({', '.join(better) or 'none'}); its distance is "
                + ", ".join(f"{d} {100 * r:.0f} %" for d, r in ratios.items()) + " of plain LQR's distance to the same driver.")
-    off = [d for d in D if cl["per_driver"][d]["paper"]["max_abs_e_y_m"] > 0.5]
+    tgt = [t for t in targets(m) if "noise floor" in t["target"]]
+    missed = [t["target"].split(" ")[0] for t in tgt if not t["met"]]
+    if tgt:
+        out.append(f"- The distance target (max(3 x the driver's noise floor, 0.2 x LQR's distance)) is met for "
+                   f"{len(tgt) - len(missed)} of {len(tgt)} drivers" + (f"; missed for {', '.join(missed)}." if missed else "."))
+    if cl["test_roads"]:
+        ratio_t = {d: cl["per_driver"][d]["test_roads"]["mean"] / cl["per_driver"][d]["lqr_test_roads"]["mean"] for d in D
+                   if cl["per_driver"][d]["lqr_test_roads"]["mean"]}
+        closer = [d for d, r in ratio_t.items() if r < 1]
+        out.append(f"- On the seeded test roads ({', '.join(cl['test_roads'])}) our model is closer to its driver than "
+                   f"plain LQR for {len(closer)} of {len(ratio_t)} drivers"
+                   + (f" (not for {', '.join(d for d in ratio_t if d not in closer)})" if len(closer) < len(ratio_t) else "")
+                   + ".")
+    off = [d for d in P if cl["per_driver"][d]["paper"]["max_abs_e_y_m"] > 0.5]
     if off:
         out.append(f"- The paper's recipe's models of {', '.join(off)} reach |e_y| of "
                    + ", ".join(f"{cl['per_driver'][d]['paper']['max_abs_e_y_m']:.2f} m" for d in off)
                    + f" on {te}; ours stay within "
                    + ", ".join(f"{cl['per_driver'][d]['max_abs_e_y']['max']:.2f} m" for d in off) + ".")
-    flagged = [d for d in D if (cl["stability"][_PAPER][d]["training"]["fraction_radius_at_least_1"] or 0) > 0]
-    ours_flag = [d for d in D if (cl["stability"][_OURS][d]["training"]["fraction_radius_at_least_1"] or 0) > 0
+    flagged = [d for d in P if (cl["stability"][_PAPER][d]["training"]["fraction_radius_at_least_1"] or 0) > 0]
+    ours_flag = [d for d in P if (cl["stability"][_OURS][d]["training"]["fraction_radius_at_least_1"] or 0) > 0
                  or (cl["stability"][_OURS][d]["closed_loop"]["fraction_radius_at_least_1"] or 0) > 0]
     if flagged:
         out.append(f"- Theorem 1 passes every model; the local-linear check flags the paper's recipe for "
@@ -533,8 +623,8 @@ def discussion(m: dict) -> list[str]:
     p = cl["personalisation"]
     out.append(f"- Personalisation in closed loop: each model is closest to its own driver in "
                f"{sum(p['ours_diagonal_smallest'])} of {len(D)} columns with ours and "
-               f"{sum(p['paper_diagonal_smallest'])} of {len(D)} with the paper's recipe; the open-loop replay matrix "
-               f"above has {sum(m['personalisation']['diagonal_smallest_in_column'])} of {len(D)}.")
+               f"{sum(p['paper_diagonal_smallest'])} of {len(P)} with the paper's recipe; the open-loop replay matrix "
+               f"above has {sum(m['personalisation']['diagonal_smallest_in_column'])} of {len(P)}.")
     return out
 
 
@@ -550,7 +640,7 @@ def closed_loop_figure(out: Path, m: dict) -> list[str]:
 
     from neurodob.experiments.reproduce.figures import _savefig
 
-    D = cl["drivers"]
+    D = cl["paper_drivers"]
     fig, axes = plt.subplots(len(D), 1, figsize=(9, 1.9 * len(D) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, d in zip(axes, D):

@@ -20,6 +20,9 @@ PAPER = {
     "steering": (0.7817, 0.2518),
 }
 DRIVERS = ("D0", "D1", "D2", "D3")
+# the other built-in driver families (neurodob.controllers.humans: two-point, intermittent, optimal preview),
+# imitated by our learner in the closed-loop section (the paper's recipe is run for DRIVERS only)
+FAMILY_DRIVERS = ("D4", "D5", "D6", "D7", "D8", "D9")
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,9 @@ class ReproduceConfig:
     eval_duration_s: float | None = None
     max_epochs: int = 1000
     drivers: tuple = DRIVERS
+    family_drivers: tuple = FAMILY_DRIVERS
+    closed_loop_test_roads: int = 2   # seeded roads of the test road's family, beside the test road itself
+    closed_loop_test_road_duration_s: float | None = 60.0
     personal_train_road: str = "map1"
     personal_test_road: str = "map2"
     personal_ablation_features: tuple = ("curvature_preview",)  # extra inputs for a second personal matrix
@@ -52,7 +58,8 @@ class ReproduceConfig:
     @classmethod
     def quick_config(cls, seeds: int = 1, **kw) -> "ReproduceConfig":
         return cls(seeds=seeds, collect_duration_s=30.0, eval_duration_s=30.0, max_epochs=40,
-                   drivers=("D0", "D2"), personal_ablation_features=(), log_duration_s=40.0, video_duration_s=2.0, video_size=(160, 120),
+                   drivers=("D0", "D2"), family_drivers=("D5",), closed_loop_test_roads=1,
+                   closed_loop_test_road_duration_s=20.0, personal_ablation_features=(), log_duration_s=40.0, video_duration_s=2.0, video_size=(160, 120),
                    video_fps=10, quick=True, **kw)
 
 
