@@ -52,16 +52,17 @@ def test_bench_numbers_are_numbers_or_none_with_a_reason(quick_bench):
                "render_settings", "ray_version"}
     for key, v in quick_bench.items():
         if key in strings or key in ("versions", "missing", "targets", "targets_met", "load_avg_before",
-                                     "load_avg_after", "quick"):
+                                     "load_avg_after", "quick", "spread", "failed"):
             continue
         assert v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)), (key, v)
         assert (v is None) == (key in quick_bench["missing"]), key
     assert all(why == "skipped" or why.startswith("unavailable: ") for why in quick_bench["missing"].values())
+    assert quick_bench["failed"] == {}   # nothing raised: a failure would be listed here and in missing
     assert quick_bench["targets_met"]["process_pool_speedup"] is None   # not measured: neither met nor missed
     assert isinstance(quick_bench["targets_met"]["overhead_ratio"], bool)
 
 
-def test_a_failing_section_is_reported_missing_and_the_rest_runs(monkeypatch):
+def test_a_failing_section_is_reported_as_failed_and_the_rest_runs(monkeypatch, capsys):
     from neurodob.experiments import bench
 
     def broken(ctx):
@@ -69,10 +70,52 @@ def test_a_failing_section_is_reported_missing_and_the_rest_runs(monkeypatch):
 
     monkeypatch.setitem(bench.SECTION_FUNCTIONS, "render", broken)
     res = bench.run_bench(quick=True, skip=("training", "inference", "pool", "ray"))
-    assert res.get("render_fps") is None and res.missing["render_fps"] == "unavailable: no such renderer"
+    why = "failed: RuntimeError: no such renderer"
+    assert res.get("render_fps") is None and res.missing["render_fps"] == why and res.failed == {"render": why}
     assert res.get("floor_steps_per_s") > 0 and res.missing["neurodob_inference_us"] == "skipped"
     assert "render_fps" in res.to_dict() and res.to_dict()["render_fps"] is None
-    assert "unavailable: no such renderer" in bench.format_table(res)
+    assert res.to_dict()["failed"] == {"render": why}
+    table = bench.format_table(res)
+    assert f"FAILED: render: {why}" in table.splitlines()[:6]   # at the top, not hidden in a row
+
+
+def test_the_command_exits_1_when_a_section_failed(monkeypatch, capsys):
+    from neurodob.cli import main
+    from neurodob.experiments import bench
+
+    def broken(ctx):
+        raise ValueError("bad sweep")
+
+    monkeypatch.setitem(bench.SECTION_FUNCTIONS, "pool", broken)
+    assert main(["bench", "--quick", "--json", "--skip", "training,inference,render,ray"]) == 1
+    out, err = capsys.readouterr()
+    assert '"process_pool_speedup": null' in out and "1 part(s) failed: pool" in err
+
+
+def test_every_ratio_is_a_median_of_at_least_five_alternating_repeats(quick_bench):
+    from neurodob.experiments.bench import MIN_REPEATS
+
+    spread = quick_bench["spread"]
+    ratios = [k for k, v in quick_bench.items() if isinstance(v, float) and ("ratio" in k or "speedup" in k
+                                                                         or k.endswith("_over_lqr") or "_over_" in k)]
+    assert "overhead_ratio" in ratios and "dm_control_neurodob_overhead_ratio" in ratios
+    for k in ratios:
+        sp = spread[k]
+        assert sp["repeats"] >= MIN_REPEATS, k
+        assert sp["min"] <= sp["q25"] <= sp["median"] <= sp["q75"] <= sp["max"], k
+        assert sp["median"] == quick_bench[k], k
+
+
+def test_the_dm_control_floor_and_both_lean_paths_are_measured(quick_bench):
+    assert positive_finite(quick_bench["dm_control_trivial_overhead_ratio"])
+    assert isinstance(quick_bench["dm_control_own_overhead_us_per_control_step"], float)
+    for name in ("lqr", "neurodob"):
+        assert positive_finite(quick_bench[f"closed_loop_python_{name}_overhead_ratio"])
+        assert positive_finite(quick_bench[f"closed_loop_python_over_compiled_{name}"])
+    # the trivial task does less than the lane-keeping task on the same physics
+    assert quick_bench["dm_control_trivial_overhead_ratio"] < quick_bench["dm_control_lqr_overhead_ratio"] * 1.5
+    table = format_table(quick_bench)
+    assert "dm_control env, trivial task" in table and "[median of " in table
 
 
 def test_quick_bench_reports_the_step_path_and_times_the_python_fallback(quick_bench):

@@ -42,4 +42,7 @@ def run(args) -> int:
 
         atomic_write(args.out, lambda fh: fh.write(text.encode()))
     print(text if args.json else format_table(res))
+    if res.failed:  # a section or block raised: its numbers are missing ("failed: ..."); say so in the exit status
+        print(f"neurodob bench: {len(res.failed)} part(s) failed: {', '.join(res.failed)}", file=sys.stderr)
+        return 1
     return 0

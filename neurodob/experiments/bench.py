@@ -18,10 +18,14 @@
 Timing discipline: every timed block runs with the garbage collector off; single-core blocks are
 timed in thread CPU time (robust on a shared machine), rendering, encoding and the parallel sweeps in
 wall time; the floor, plant and closed-loop blocks are interleaved within each repetition (so
-background load hits them alike) and the best (minimum) time over the repetitions is kept. ``overhead_ratio`` is the closed-loop time per
-physics step over the bare ``mj_step`` time per physics step. Results are typed (:class:`BenchResult`):
-every number is a number, or None with its reason in ``missing`` (``"skipped"`` or ``"unavailable:
-<reason>"`` when a dependency or a section fails), instead of failing the bench.
+background load hits them alike). Every ratio is formed within one repetition (both of its blocks ran
+side by side) and reported as the **median** over at least :data:`MIN_REPEATS` alternating repetitions,
+with its spread (min, quartiles, max, count) in ``spread``; every time is the median of its blocks too.
+``overhead_ratio`` is the closed-loop time per physics step over the bare ``mj_step`` time per physics
+step. Results are typed (:class:`BenchResult`): every number is a number, or None with its reason in
+``missing``: ``"skipped"``, ``"unavailable: <reason>"`` when an optional dependency or facility is
+absent (no Ray, no GL context), or ``"failed: <error>"`` when a section or block raised -- a failure is
+also listed in ``failed`` and printed at the top of the table, and ``neurodob bench`` then exits 1.
 """
 from __future__ import annotations
 
@@ -38,7 +42,8 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["run_bench", "BenchResult", "Section", "SECTION_FUNCTIONS", "format_table", "to_json", "TARGETS", "REQUIRED_KEYS", "SECTIONS"]
+__all__ = ["run_bench", "BenchResult", "Section", "SECTION_FUNCTIONS", "format_table", "to_json", "TARGETS", "REQUIRED_KEYS",
+           "SECTIONS", "MIN_REPEATS", "spread_of"]
 
 TARGETS = {"overhead_ratio": ("<=", 1.5), "realtime_factor_neurodob": (">=", 40.0),
            "closed_loop_preview_over_lqr": ("<=", 1.2), "surface_step_ratio": ("<=", 1.3),
@@ -47,6 +52,7 @@ TARGETS = {"overhead_ratio": ("<=", 1.5), "realtime_factor_neurodob": (">=", 40.
 REQUIRED_KEYS = ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s", "overhead_ratio",
                  "realtime_factor_neurodob", "neurodob_inference_us", "render_fps")
 ROAD = "map2"
+MIN_REPEATS = 5   # every ratio is the median of at least this many alternating repetitions
 
 
 # Single-core blocks are timed in CPU time of this thread: on a machine shared with other jobs, wall
@@ -73,6 +79,21 @@ def _unavailable(exc: BaseException | str) -> str:
     if not isinstance(exc, str) and isinstance(exc, ImportError):
         msg = f"{getattr(exc, 'name', None) or msg} not installed"
     return f"unavailable: {msg}"
+
+
+def _failed(exc: BaseException) -> str:
+    """The reason of a number that could not be measured because its code raised: ``failed: <Type>: <first line>``."""
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    return f"failed: {type(exc).__name__}{': ' + first if first else ''}"
+
+
+def spread_of(samples) -> dict:
+    """Median and spread of repeated measurements: ``median``, ``min``, ``q25``, ``q75``, ``max``, ``repeats``."""
+    a = np.asarray([x for x in samples if x is not None and math.isfinite(x)], float)
+    if not len(a):
+        return {"median": math.nan, "min": math.nan, "q25": math.nan, "q75": math.nan, "max": math.nan, "repeats": 0}
+    q25, med, q75 = np.percentile(a, [25, 50, 75]).tolist()
+    return {"median": med, "min": float(a.min()), "q25": q25, "q75": q75, "max": float(a.max()), "repeats": int(len(a))}
 
 
 # ------------------------------------------------------------------------------------ NeuroDOB model
@@ -104,15 +125,16 @@ def train_tiny(plant_cfg, epochs: int, n_train: int = 50_000, seed: int = 0) -> 
 
 
 # ------------------------------------------------------------------------------------ benches
-def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> dict:
-    """µs per call of the runtime (FoldedMLP.run and the whole controller step) and torch eager."""
+def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> "Section":
+    """µs per call of the runtime (FoldedMLP.run and the whole controller step) and torch eager: the three
+    loops alternate within each of ``reps`` repetitions; medians, ``torch_over_runtime`` per repetition."""
     import torch
 
     from neurodob import signals as S
     from neurodob.learning.runtime import FoldedMLP
     from neurodob.learning.train import build_model
 
-    out = {}
+    sec = Section()
     net = FoldedMLP.from_checkpoint(ckpt)
     net.input_buffer[:] = 0.01
     obs = np.zeros(S.N_OBS)
@@ -143,9 +165,13 @@ def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> dict:
     torch.set_num_threads(1)
     try:
         loop_torch()  # warm-up
-        t_run = min(_timed(loop_run) for _ in range(reps)) / n
-        t_step = min(_timed(loop_step) for _ in range(reps)) / n
-        t_torch = min(_timed(loop_torch) for _ in range(reps)) / n_t
+        loop_run()
+        loop_step()
+        runs, steps, torches = [], [], []
+        for _ in range(max(reps, MIN_REPEATS)):
+            runs.append(_timed(loop_run) / n)
+            steps.append(_timed(loop_step) / n)
+            torches.append(_timed(loop_torch) / n_t)
         X = np.random.default_rng(0).standard_normal((256, net.n_in)) * 0.05
         Xs = (X - np.asarray(ckpt["input_mean"])) / np.asarray(ckpt["input_std"])
         with torch.no_grad():
@@ -153,10 +179,12 @@ def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> dict:
         diff = float(np.max(np.abs(net.batch(X) - ref)))
     finally:
         torch.set_num_threads(prev)
-    out.update(neurodob_inference_us=t_step * 1e6, neurodob_mlp_run_us=t_run * 1e6,
-               torch_eager_batch1_us=t_torch * 1e6, torch_over_runtime=t_torch / t_run,
-               runtime_vs_torch_max_abs_diff_rad=diff)
-    return out
+    sec.median("neurodob_inference_us", [t * 1e6 for t in steps])
+    sec.median("neurodob_mlp_run_us", [t * 1e6 for t in runs])
+    sec.median("torch_eager_batch1_us", [t * 1e6 for t in torches])
+    sec.median("torch_over_runtime", [a / b for a, b in zip(torches, runs)])
+    sec.values["runtime_vs_torch_max_abs_diff_rad"] = diff
+    return sec
 
 
 def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, python_plant=None):
@@ -224,14 +252,15 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, pyt
     blocks["plant_step_observe"] = plant_step_observe
     dt = plant.control_timestep_s
     for name, ctrl in controllers.items():
-        def lean(ctrl=ctrl):
-            t0 = CLOCK()
-            tr = rollout(ctrl, plant=plant, duration_s=n_ctrl * dt, seed=0, record_qpos=True)
-            t = CLOCK() - t0
-            if tr.info["steps"] != n_ctrl:
-                raise RuntimeError(f"closed loop ended early: {tr.info['termination']}")
-            return t / n_ctrl
-        blocks[f"lean_{name}"] = lean
+        for route, kernel in (("lean", None), ("lean_python", False)):   # the compiled step, then the reference
+            def lean(ctrl=ctrl, kernel=kernel):
+                t0 = CLOCK()
+                tr = rollout(ctrl, plant=plant, duration_s=n_ctrl * dt, seed=0, record_qpos=True, kernel=kernel)
+                t = CLOCK() - t0
+                if tr.info["steps"] != n_ctrl:
+                    raise RuntimeError(f"closed loop ended early: {tr.info['termination']}")
+                return t / n_ctrl
+            blocks[f"{route}_{name}"] = lean
     if use_dm:
         from neurodob import tasks
 
@@ -257,45 +286,99 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, pyt
                     raise RuntimeError(f"dm_control episode ended after {k} of {n_ctrl} steps")
                 return t / n_ctrl
             blocks[f"dm_{name}"] = dm
+        trivial = _trivial_environment(physics, n_ctrl * dt + 0.5 * dt)
+
+        def dm_trivial():
+            trivial.reset()
+            step_env = trivial.step
+            t0 = CLOCK()
+            for _ in range(n_ctrl):
+                step_env(action)
+            return (CLOCK() - t0) / n_ctrl
+        blocks["dm_trivial"] = dm_trivial
     return blocks
+
+
+def _trivial_environment(physics, time_limit_s: float):
+    """A dm_control ``Environment`` on the lane-keeping ``physics`` whose task does nothing of its own: the
+    action goes to the steering, one constant observation, reward 0, no termination. Its step is the plant
+    step and projection plus dm_control's own per-step work: the floor of the dm_control path."""
+    from collections import OrderedDict
+
+    from dm_control.rl import control
+    from dm_control.suite import base
+
+    class _Trivial(base.Task):
+        _obs = OrderedDict(zero=np.zeros(1))
+
+        def initialize_episode(self, physics):
+            physics.reset_episode(0)
+            super().initialize_episode(physics)
+
+        def action_spec(self, physics):
+            from dm_env import specs
+
+            return specs.BoundedArray((1,), np.float64, -np.ones(1), np.ones(1), name="steer_rad")
+
+        def before_step(self, action, physics):
+            physics.set_steering(action[0])
+
+        def get_observation(self, physics):
+            return self._obs
+
+        def get_reward(self, physics):
+            return 0.0
+
+    return control.Environment(physics, _Trivial(random=0), time_limit=time_limit_s,
+                               control_timestep=physics.plant.control_timestep_s)
 
 
 def _bench_render(plant, n_frames: int, reps: int, tmp: Path) -> "Section":
     """640x480 frames/s of the chase view from logged qpos and MP4 encoding frames/s, through
-    :mod:`neurodob.sim.render` (its fast settings; wall time: llvmpipe is threaded, ffmpeg runs apart)."""
+    :mod:`neurodob.sim.render` (its fast settings; wall time: llvmpipe is threaded, ffmpeg runs apart).
+
+    No GL context (no EGL/OSMesa/GLFW, or none that starts) makes ``render_fps`` unavailable and no
+    ffmpeg makes ``mp4_encode_fps`` unavailable; anything else that raises is a failure of the section."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from neurodob.controllers import make_controller
+    from neurodob.errors import InputError, OutputError
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.plant import build_model
+
     try:
-        os.environ.setdefault("MUJOCO_GL", "egl")
         from neurodob.sim import render as R
-        from neurodob.controllers import make_controller
-        from neurodob.vehicle.plant import build_model
-        from neurodob.sim.rollout import rollout
-
-        tr = rollout(make_controller("lqr", plant=plant.cfg), plant=plant, duration_s=n_frames * 0.04, seed=0)
-        qpos = tr.qpos[::4]
-        model = build_model(plant.cfg, plant.road)  # the renderer edits visual settings in place
-        frames = []
-        with R.OffscreenRenderer(model, 640, 480) as r:
-            def render_all(keep=False):
-                for q in qpos:
-                    img = r.render_qpos(q, "chase")
-                    if keep:
-                        frames.append(img)
-
-            render_all(keep=True)  # warm-up (shader compile) and the frames to encode
-            t = min(_timed(render_all, time.perf_counter) for _ in range(reps))
-        out = {"render_fps": len(qpos) / t,
-               "render_settings": f"640x480 chase view, neurodob.sim.render fast settings, MUJOCO_GL={os.environ.get('MUJOCO_GL')}"}
-    except Exception as exc:  # no GL context on this machine, or no renderer
+    except ImportError as exc:
         return Section().lack("render_fps", exc).lack("mp4_encode_fps", "no rendered frames")
-    sec = Section(out)
+    tr = rollout(make_controller("lqr", plant=plant.cfg), plant=plant, duration_s=n_frames * 0.04, seed=0)
+    qpos = tr.qpos[::4]
+    model = build_model(plant.cfg, plant.road)  # the renderer edits visual settings in place
     try:
-        def encode():
-            R.write_mp4(frames, tmp / "bench.mp4", fps=25)
+        renderer = R.OffscreenRenderer(model, 640, 480)
+    except (ImportError, OSError, RuntimeError, AttributeError, InputError) as exc:  # no GL context here
+        return Section().lack("render_fps", f"no GL context ({_unavailable(exc)[len('unavailable: '):]})").lack(
+            "mp4_encode_fps", "no rendered frames")
+    frames = []
+    sec = Section()
+    with renderer as r:
+        def render_all(keep=False):
+            for q in qpos:
+                img = r.render_qpos(q, "chase")
+                if keep:
+                    frames.append(img)
 
-        t = min(_timed(encode, time.perf_counter) for _ in range(max(2, reps - 1)))
-        sec.values["mp4_encode_fps"] = len(frames) / t
-    except Exception as exc:
-        sec.lack("mp4_encode_fps", exc)
+        render_all(keep=True)  # warm-up (shader compile) and the frames to encode
+        sec.median("render_fps", [len(qpos) / _timed(render_all, time.perf_counter) for _ in range(reps)])
+    sec.values["render_settings"] = (f"640x480 chase view, neurodob.sim.render fast settings, "
+                                     f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}")
+
+    def encode():
+        R.write_mp4(frames, tmp / "bench.mp4", fps=25)
+
+    try:
+        encode()   # warm-up; no ffmpeg here makes the encoding unavailable
+    except (ImportError, OutputError) as exc:
+        return sec.lack("mp4_encode_fps", exc)
+    sec.median("mp4_encode_fps", [len(frames) / _timed(encode, time.perf_counter) for _ in range(max(2, reps - 1))])
     return sec
 
 
@@ -336,33 +419,48 @@ def _timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None]:
     return wall, other
 
 
-def _bench_pool(quick: bool, tmp: Path) -> dict:
+def _bench_pool(quick: bool, tmp: Path) -> "Section":
     """Wall time of a small sweep (validation, plant builds, pool start included): serial, then a
-    2-worker process pool."""
+    2-worker process pool, alternating, :data:`MIN_REPEATS` times; the speedups are per pair, medians."""
     from neurodob.experiments.sweep import RESULTS_FILE, read_results
 
     cfg = _pool_sweep_config(quick)
-    serial, bg_serial = _timed_sweep(cfg, tmp / "sweep_serial", "serial")
-    pool, bg_pool = _timed_sweep(cfg, tmp / "sweep_process", "process")
-    # CPU-time view (robust to other jobs): all runs' CPU in the serial sweep over the busiest
-    # worker's CPU in the pool sweep (plant builds included, pool start and parent work left out)
-    cpu_serial = sum(r["timing"]["cpu_s"] for r in read_results(tmp / "sweep_serial" / RESULTS_FILE))
-    per_worker: dict = {}
-    for r in read_results(tmp / "sweep_process" / RESULTS_FILE):
-        per_worker[r["timing"]["pid"]] = per_worker.get(r["timing"]["pid"], 0.0) + r["timing"]["cpu_s"]
-    return {"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s, "pool_serial_s": serial,
-            "pool_2workers_s": pool, "process_pool_speedup": serial / pool,
-            "pool_background_cores_serial": bg_serial, "pool_background_cores_pool": bg_pool,
-            "process_pool_cpu_bound_speedup": cpu_serial / max(per_worker.values())}
+    serials, pools, bg_s, bg_p, cpu_ratio = [], [], [], [], []
+    for rep in range(MIN_REPEATS):
+        serial, bg_serial = _timed_sweep(cfg, tmp / f"sweep_serial_{rep}", "serial")
+        pool, bg_pool = _timed_sweep(cfg, tmp / f"sweep_process_{rep}", "process")
+        serials.append(serial)
+        pools.append(pool)
+        bg_s.append(bg_serial)
+        bg_p.append(bg_pool)
+        # CPU-time view (robust to other jobs): all runs' CPU in the serial sweep over the busiest
+        # worker's CPU in the pool sweep (plant builds included, pool start and parent work left out)
+        cpu_serial = sum(r["timing"]["cpu_s"] for r in read_results(tmp / f"sweep_serial_{rep}" / RESULTS_FILE))
+        per_worker: dict = {}
+        for r in read_results(tmp / f"sweep_process_{rep}" / RESULTS_FILE):
+            per_worker[r["timing"]["pid"]] = per_worker.get(r["timing"]["pid"], 0.0) + r["timing"]["cpu_s"]
+        cpu_ratio.append(cpu_serial / max(per_worker.values()))
+    sec = Section({"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s})
+    sec.median("pool_serial_s", serials)
+    sec.median("pool_2workers_s", pools)
+    sec.median("process_pool_speedup", [a / b for a, b in zip(serials, pools)])
+    sec.median("process_pool_cpu_bound_speedup", cpu_ratio)
+    if all(x is not None for x in bg_s + bg_p):
+        sec.median("pool_background_cores_serial", bg_s)
+        sec.median("pool_background_cores_pool", bg_p)
+    else:
+        sec.lack(("pool_background_cores_serial", "pool_background_cores_pool"), "no /proc/stat on this machine")
+    return sec
 
 
 def _noop(x):
     return x
 
 
-def _bench_ray(quick: bool, tmp: Path, serial_s: float | None) -> "Section":
+def _bench_ray(quick: bool, tmp: Path) -> "Section":
     """Local Ray with 2 CPUs: start time, per-task overhead of a no-op (throughput with 2 workers and
-    one-at-a-time round trip), and (full mode) the bench sweep through the ray executor."""
+    one-at-a-time round trip), and (full mode) the bench sweep through the ray executor against the serial
+    sweep, alternating, :data:`MIN_REPEATS` times (``ray_speedup``: the median of the pairs)."""
     try:
         import ray
     except ImportError as exc:
@@ -370,25 +468,33 @@ def _bench_ray(quick: bool, tmp: Path, serial_s: float | None) -> "Section":
     n_tasks = 100 if quick else 1000
     t0 = time.perf_counter()
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    out = {"ray_start_s": time.perf_counter() - t0, "ray_version": ray.__version__}
+    sec = Section({"ray_start_s": time.perf_counter() - t0, "ray_version": ray.__version__})
     try:
         f = ray.remote(num_cpus=1)(_noop)
         ray.get([f.remote(i) for i in range(20)])  # workers up
-        t0 = time.perf_counter()
-        ray.get([f.remote(i) for i in range(n_tasks)])
-        out["ray_task_overhead_ms"] = (time.perf_counter() - t0) / n_tasks * 1e3
+        over, trip = [], []
         m = max(n_tasks // 4, 10)
-        t0 = time.perf_counter()
-        for i in range(m):
-            ray.get(f.remote(i))
-        out["ray_task_roundtrip_ms"] = (time.perf_counter() - t0) / m * 1e3
-        if not quick and serial_s:
-            wall, _ = _timed_sweep(_pool_sweep_config(quick), tmp / "sweep_ray", "ray")
-            out["ray_2workers_s"] = wall
-            out["ray_speedup"] = serial_s / wall
+        for _ in range(MIN_REPEATS):
+            t0 = time.perf_counter()
+            ray.get([f.remote(i) for i in range(n_tasks)])
+            over.append((time.perf_counter() - t0) / n_tasks * 1e3)
+            t0 = time.perf_counter()
+            for i in range(m):
+                ray.get(f.remote(i))
+            trip.append((time.perf_counter() - t0) / m * 1e3)
+        sec.median("ray_task_overhead_ms", over)
+        sec.median("ray_task_roundtrip_ms", trip)
+        if not quick:
+            cfg = _pool_sweep_config(quick)
+            serials, rays = [], []
+            for rep in range(MIN_REPEATS):
+                serials.append(_timed_sweep(cfg, tmp / f"sweep_serial_ray_{rep}", "serial")[0])
+                rays.append(_timed_sweep(cfg, tmp / f"sweep_ray_{rep}", "ray")[0])
+            sec.median("ray_2workers_s", rays)
+            sec.median("ray_speedup", [a / b for a, b in zip(serials, rays)])
     finally:
         ray.shutdown()
-    return Section(out)
+    return sec
 
 
 def _machine() -> dict:
@@ -432,14 +538,35 @@ class Section:
 
     values: dict = field(default_factory=dict)
     missing: dict = field(default_factory=dict)
+    spread: dict = field(default_factory=dict)    # key -> spread_of(...) of the repetitions behind its median
+    failed: dict = field(default_factory=dict)    # what raised (block or section name -> "failed: ...")
 
     def lack(self, keys, reason) -> "Section":
-        """Mark ``keys`` as not measured because of ``reason`` (an exception or a string)."""
+        """Mark ``keys`` as not measured because of ``reason``: SKIPPED, a string (``unavailable: <it>``)
+        or the exception of something optional that is absent (``unavailable: <its first line>``)."""
         why = reason if reason == SKIPPED else _unavailable(reason)
         for k in (keys,) if isinstance(keys, str) else keys:
             self.values.pop(k, None)
+            self.spread.pop(k, None)
             self.missing.setdefault(k, why)
         return self
+
+    def fail(self, keys, exc: BaseException, what: str) -> "Section":
+        """Mark ``keys`` as not measured because ``what`` raised ``exc`` (a failure: reported, never hidden)."""
+        why = _failed(exc)
+        self.failed[what] = why
+        for k in (keys,) if isinstance(keys, str) else keys:
+            self.values.pop(k, None)
+            self.spread.pop(k, None)
+            self.missing[k] = why
+        return self
+
+    def median(self, key: str, samples) -> float:
+        """Store the median of ``samples`` as ``key`` and their spread; returns the median."""
+        sp = spread_of(samples)
+        self.values[key] = sp["median"]
+        self.spread[key] = sp
+        return sp["median"]
 
 
 @dataclass
@@ -452,6 +579,8 @@ class BenchResult:
     values: dict
     missing: dict
     targets_met: dict
+    spread: dict = field(default_factory=dict)
+    failed: dict = field(default_factory=dict)
 
     def get(self, key: str):
         """A measured value, or None when it is missing (see :attr:`missing`) or not a bench key."""
@@ -462,7 +591,7 @@ class BenchResult:
         ``targets`` and ``targets_met``."""
         return {**self.settings, **self.values, **{k: None for k in self.missing}, "missing": dict(self.missing),
                 "targets": {k: f"{op} {v:g}" for k, (op, v) in TARGETS.items()},
-                "targets_met": dict(self.targets_met)}
+                "targets_met": dict(self.targets_met), "spread": dict(self.spread), "failed": dict(self.failed)}
 
 
 @dataclass
@@ -471,7 +600,7 @@ class _Context:
 
     quick: bool
     cfg: object            # PlantConfig
-    reps: int              # repetitions of each timed block (the minimum is kept)
+    reps: int              # repetitions of each timed block (at least MIN_REPEATS; medians are kept)
     n_ctrl: int            # control steps per closed-loop block
     tmp: Path
     skip: tuple
@@ -479,7 +608,6 @@ class _Context:
     ckpt: dict | None = None
     plant: object = None       # the closed-loop section's Plant (render reuses it)
     ctrls: dict = field(default_factory=dict)
-    pool_serial_s: float | None = None
 
 
 def _section_training(ctx: _Context) -> Section:
@@ -505,9 +633,16 @@ def _section_training(ctx: _Context) -> Section:
     return sec
 
 
+_NEURODOB_KEYS = ("closed_loop_neurodob_control_steps_per_s", "overhead_ratio", "realtime_factor_neurodob",
+                  "dm_control_neurodob_control_steps_per_s", "dm_control_neurodob_overhead_ratio")
+
+
 def _section_closed_loop(ctx: _Context) -> Section:
-    """The floor, the plant step on both step paths, the lean runner and the dm_control environment,
-    interleaved within each repetition, best of ``reps``."""
+    """The floor, the plant step on both step paths, the lean runner (compiled and Python paths), the
+    dm_control environment and dm_control on a trivial task (that path's floor), interleaved within each
+    repetition; every ratio per repetition, medians over ``max(reps, MIN_REPEATS)`` repetitions.
+
+    A block that raises is a failure (its numbers ``failed: ...``, listed in ``failed``); no floor, no section."""
     from neurodob.controllers import make_controller
     from neurodob.experiments.plants import plant_for
     from neurodob.road.geometry import load_road
@@ -521,66 +656,82 @@ def _section_closed_loop(ctx: _Context) -> Section:
     python_plant = Plant(cfg, road=plant.road, step_path="python") if plant.substeps.path == "c" else None
     ctrls = ctx.ctrls = {"lqr": make_controller("lqr", plant=cfg), "preview": make_controller("preview", plant=cfg)}
     if ctx.model is None:
-        sec.lack(("closed_loop_neurodob_control_steps_per_s", "overhead_ratio", "realtime_factor_neurodob"),
-                 "no NeuroDOB model")
+        sec.lack(_NEURODOB_KEYS, "no NeuroDOB model")
     else:
-        try:
-            ctrls["neurodob"] = make_controller("neurodob", plant=cfg, model=ctx.model)
-        except Exception as exc:
-            sec.lack(("closed_loop_neurodob_control_steps_per_s", "overhead_ratio", "realtime_factor_neurodob"), exc)
-    use_dm = True
+        ctrls["neurodob"] = make_controller("neurodob", plant=cfg, model=ctx.model)  # a bad model fails the section
     try:
         from neurodob import tasks  # noqa: F401
-    except Exception as exc:
+        use_dm = True
+    except ImportError as exc:   # dm_control not installed: that path is unavailable, not failed
         use_dm = False
-        sec.lack([f"dm_control_{n}_control_steps_per_s" for n in ctrls], exc)
+        sec.lack([f"dm_control_{n}_{k}" for n in (*ctrls, "trivial") for k in ("control_steps_per_s", "overhead_ratio")],
+                 exc)
     blocks = _closed_loop_blocks(plant, ctrls, ctx.n_ctrl, use_dm, python_plant)
-    best: dict = {}
+    times: dict = {name: [] for name in blocks}
     failed: dict = {}
     for name, fn in blocks.items():  # warm-up (numba, caches)
         try:
             fn()
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - reported below as a failure of this block, never hidden
             failed[name] = exc
-    for _ in range(ctx.reps):
-        for name, fn in blocks.items():
-            if name not in failed:
-                best[name] = min(best.get(name, math.inf), _timed(fn))
     if "floor" in failed:
         raise RuntimeError(f"the physics floor could not run: {failed['floor']}")
+    reps = max(ctx.reps, MIN_REPEATS)
+    for _ in range(reps):
+        for name, fn in blocks.items():
+            if name not in failed:
+                times[name].append(_timed(fn))
     nsub, dt = plant.n_substeps, plant.control_timestep_s
-    t_floor = best["floor"]
+    floor = times["floor"]
+
+    def ratio(name, per=1.0):   # per repetition: the block's time per physics step over that repetition's floor
+        return [t / per / f for t, f in zip(times[name], floor)]
+
+    t_floor = sec.median("floor_us_per_physics_step", [t * 1e6 for t in floor]) * 1e-6
+    sec.values["floor_steps_per_s"] = 1.0 / t_floor
+    sec.values["floor_realtime_factor"] = cfg.simulation.physics_timestep_s / t_floor
+    for name, key in (("tracker_update", "tracker_update_us"), ("plant_step", "plant_step_us_per_physics_step"),
+                      ("plant_step_observe", "plant_step_observe_us_per_physics_step"),
+                      ("plant_step_python", "plant_step_python_path_us_per_physics_step")):
+        if name in failed:
+            sec.fail(key, failed[name], name)
+        elif name in blocks:
+            sec.median(key, [t * 1e6 for t in times[name]])
+    if "plant_step" in times and "plant_step" not in failed:
+        sec.median("plant_step_ratio", ratio("plant_step"))
+    if "plant_step_python" in blocks and "plant_step_python" not in failed:
+        sec.median("plant_step_python_path_ratio", ratio("plant_step_python"))
+    routes = [("lean", "closed_loop", n) for n in ctrls] + [("lean_python", "closed_loop_python", n) for n in ctrls]
+    routes += [("dm", "dm_control", n) for n in (*ctrls, "trivial")]
+    for route, prefix, name in routes:
+        key, label = f"{route}_{name}", f"{prefix}_{name}"
+        keys = [f"{label}_{k}" for k in ("control_steps_per_s", "us_per_control_step", "overhead_ratio",
+                                        "realtime_factor")]
+        if key in failed:
+            sec.fail(keys, failed[key], key)
+        elif key in blocks:
+            t_step = sec.median(keys[1], [t * 1e6 for t in times[key]]) * 1e-6  # per control step
+            sec.values[keys[0]] = 1.0 / t_step
+            sec.median(keys[2], ratio(key, nsub))
+            sec.median(keys[3], [dt / t for t in times[key]])
+    if "dm_trivial" in times and "dm_trivial" not in failed and "plant_step_observe" not in failed:
+        # dm_control's own cost per control step: its trivial task over the same plant step and projection
+        sec.median("dm_control_own_overhead_us_per_control_step",
+                   [(a - nsub * b) * 1e6 for a, b in zip(times["dm_trivial"], times["plant_step_observe"])])
+    for a, b, key in (("lean_preview", "lean_lqr", "closed_loop_preview_over_lqr"),   # preview's cost against LQR's
+                      ("lean_python_lqr", "lean_lqr", "closed_loop_python_over_compiled_lqr"),
+                      ("lean_python_neurodob", "lean_neurodob", "closed_loop_python_over_compiled_neurodob")):
+        if a in times and b in times and a not in failed and b not in failed:
+            sec.median(key, [x / y for x, y in zip(times[a], times[b])])
     v = sec.values
-    v["floor_steps_per_s"] = 1.0 / t_floor
-    v["floor_us_per_physics_step"] = t_floor * 1e6
-    v["floor_realtime_factor"] = cfg.simulation.physics_timestep_s / t_floor
-    v["plant_step_us_per_physics_step"] = best["plant_step"] * 1e6
-    v["plant_step_observe_us_per_physics_step"] = best["plant_step_observe"] * 1e6
-    v["plant_step_ratio"] = best["plant_step"] / t_floor
-    if "tracker_update" in best:
-        v["tracker_update_us"] = best["tracker_update"] * 1e6  # one Frenet projection (once per control step)
-    if "plant_step_python" in best:
-        v["plant_step_python_path_us_per_physics_step"] = best["plant_step_python"] * 1e6
-        v["plant_step_python_path_ratio"] = best["plant_step_python"] / t_floor
-    for route, prefix in (("lean", "closed_loop"), ("dm", "dm_control")):
-        for name in ctrls:
-            key, label = f"{route}_{name}", f"{prefix}_{name}"
-            if key in failed:
-                sec.lack(f"{label}_control_steps_per_s", failed[key])
-            elif key in best:
-                t_step = best[key]  # per control step
-                v[f"{label}_control_steps_per_s"] = 1.0 / t_step
-                v[f"{label}_us_per_control_step"] = t_step * 1e6
-                v[f"{label}_overhead_ratio"] = (t_step / nsub) / t_floor
-                v[f"{label}_realtime_factor"] = dt / t_step
-    if "lean_preview" in best and "lean_lqr" in best:  # the preview baseline's cost against LQR's
-        v["closed_loop_preview_over_lqr"] = best["lean_preview"] / best["lean_lqr"]
     if "closed_loop_neurodob_overhead_ratio" in v:
         v["overhead_ratio"] = v["closed_loop_neurodob_overhead_ratio"]
+        sec.spread["overhead_ratio"] = sec.spread["closed_loop_neurodob_overhead_ratio"]
         v["realtime_factor_neurodob"] = v["closed_loop_neurodob_realtime_factor"]
+        sec.spread["realtime_factor_neurodob"] = sec.spread["closed_loop_neurodob_realtime_factor"]
     else:
         why = sec.missing.get("closed_loop_neurodob_control_steps_per_s", "unavailable: no NeuroDOB run")
-        for k in ("closed_loop_neurodob_control_steps_per_s", "overhead_ratio", "realtime_factor_neurodob"):
+        for k in _NEURODOB_KEYS:
             sec.missing.setdefault(k, why)
     return sec
 
@@ -593,7 +744,7 @@ def _section_surface(ctx: _Context) -> Section:
     plane) against the same plant on the flat plane of map2; ``surface_step_ratio`` is the worst.
 
     Each plant replays the steering of an LQR run on its own road (every car drives its road, on the
-    surface), timed around :meth:`Plant.step` only, interleaved, best of the repetitions."""
+    surface), timed around :meth:`Plant.step` only, interleaved; ratios per repetition, medians."""
     from neurodob.controllers import make_controller
     from neurodob.road.geometry import load_road
     from neurodob.sim.rollout import rollout
@@ -615,23 +766,28 @@ def _section_surface(ctx: _Context) -> Section:
         blocks[name] = block
     for fn in blocks.values():   # warm-up
         fn()
-    best = {k: math.inf for k in blocks}
-    for _ in range(ctx.reps):
+    times = {k: [] for k in blocks}
+    for _ in range(max(ctx.reps, MIN_REPEATS)):
         for name, fn in blocks.items():
-            best[name] = min(best[name], _timed(fn))
-    v = {"surface_flat_us_per_physics_step": best[ROAD] * 1e6}
+            times[name].append(_timed(fn))
+    sec = Section()
+    sec.median("surface_flat_us_per_physics_step", [t * 1e6 for t in times[ROAD]])
+    worst = None
     for name in SURFACE_ROADS:
-        v[f"surface_{name}_us_per_physics_step"] = best[name] * 1e6
-        v[f"surface_{name}_ratio"] = best[name] / best[ROAD]
-    v["surface_step_ratio"] = max(v[f"surface_{n}_ratio"] for n in SURFACE_ROADS)
-    return Section(v)
+        sec.median(f"surface_{name}_us_per_physics_step", [t * 1e6 for t in times[name]])
+        r = sec.median(f"surface_{name}_ratio", [a / b for a, b in zip(times[name], times[ROAD])])
+        if worst is None or r > sec.values[f"surface_{worst}_ratio"]:
+            worst = name
+    # the worst road's median ratio, with that road's spread
+    sec.values["surface_step_ratio"] = sec.values[f"surface_{worst}_ratio"]
+    sec.spread["surface_step_ratio"] = {**sec.spread[f"surface_{worst}_ratio"], "road": worst}
+    return sec
 
 
 def _section_inference(ctx: _Context) -> Section:
     if ctx.ckpt is None or "neurodob" not in ctx.ctrls:
         return Section().lack("neurodob_inference_us", "no NeuroDOB model")
-    return Section(_bench_inference(ctx.ckpt, ctx.ctrls["neurodob"], 5_000 if ctx.quick else 20_000,
-                                    min(ctx.reps, 7)))
+    return _bench_inference(ctx.ckpt, ctx.ctrls["neurodob"], 5_000 if ctx.quick else 20_000, min(ctx.reps, 7))
 
 
 def _section_render(ctx: _Context) -> Section:
@@ -639,13 +795,11 @@ def _section_render(ctx: _Context) -> Section:
 
 
 def _section_pool(ctx: _Context) -> Section:
-    vals = _bench_pool(ctx.quick, ctx.tmp)
-    ctx.pool_serial_s = vals.get("pool_serial_s")
-    return Section(vals)
+    return _bench_pool(ctx.quick, ctx.tmp)
 
 
 def _section_ray(ctx: _Context) -> Section:
-    return _bench_ray(ctx.quick, ctx.tmp, ctx.pool_serial_s)
+    return _bench_ray(ctx.quick, ctx.tmp)
 
 
 # section name -> function(context) -> Section, run in the order of SECTIONS (a new measurement is a new entry)
@@ -666,7 +820,8 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
     ``quick`` shortens every block (a functional check, noisier numbers); ``model`` is a NeuroDOB
     checkpoint to use instead of a network trained for a few epochs on synthetic data here. ``skip``
     names sections not to run (``closed_loop`` always runs); their numbers are missing with the reason
-    ``"skipped"``. A section that fails reports its numbers missing with the reason, and the rest runs.
+    ``"skipped"``. A section that raises reports its numbers missing (``"failed: <error>"``) and is listed
+    in ``failed``, and the rest runs; the closed-loop section's failure ends the bench.
     """
     bad = sorted(set(skip) - set(SECTIONS))
     if bad:
@@ -681,6 +836,8 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
                 "control_timestep_s": cfg.simulation.control_timestep_s, "n_substeps": cfg.simulation.n_substeps}
     values: dict = {}
     missing: dict = {}
+    spread: dict = {}
+    failed: dict = {}
     with tempfile.TemporaryDirectory(prefix="neurodob-bench-") as td:
         ctx = _Context(quick=quick, cfg=cfg, reps=4 if quick else 25,  # short blocks, many repetitions:
                        n_ctrl=200 if quick else 400,                    # the minimum finds quiet moments
@@ -692,18 +849,21 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
                 say(_SAY[name])
                 try:
                     sec = SECTION_FUNCTIONS[name](ctx)
-                except Exception as exc:
+                except Exception as exc:  # noqa: BLE001 - a failed section is reported (failed, missing, exit 1)
                     if name == "closed_loop":
                         raise
-                    sec = Section().lack(SECTION_KEYS[name], exc)
+                    sec = Section().fail(SECTION_KEYS[name], exc, name)
+                    say(f"section {name} FAILED: {sec.failed[name]}")
             values.update(sec.values)
+            spread.update(sec.spread)
+            failed.update(sec.failed)
             missing.update({k: why for k, why in sec.missing.items() if k not in values})
     settings["load_avg_after"] = list(os.getloadavg())
     met = {}
     for k, (op, bound) in TARGETS.items():
         v = values.get(k)
         met[k] = None if not isinstance(v, (int, float)) else bool(v <= bound if op == "<=" else v >= bound)
-    return BenchResult(settings, values, missing, met)
+    return BenchResult(settings, values, missing, met, spread, failed)
 
 
 def profile_closed_loop(plant="default", model: str | None = None, seconds: float = 20.0, top: int = 18) -> str:
@@ -756,6 +916,12 @@ _ROWS = (
     ("lean runner, LQR+NeuroDOB", "closed_loop_neurodob_control_steps_per_s", "control steps/s", "overhead_ratio", "x floor"),
     ("lean runner, preview", "closed_loop_preview_control_steps_per_s", "control steps/s", "closed_loop_preview_over_lqr", "x LQR"),
     ("  real-time factor (1 core)", "realtime_factor_neurodob", "x real time", None, None),
+    ("lean runner, Python path, LQR", "closed_loop_python_lqr_overhead_ratio", "x floor",
+     "closed_loop_python_over_compiled_lqr", "x compiled"),
+    ("lean runner, Python path, NeuroDOB", "closed_loop_python_neurodob_overhead_ratio", "x floor",
+     "closed_loop_python_over_compiled_neurodob", "x compiled"),
+    ("dm_control env, trivial task", "dm_control_trivial_overhead_ratio", "x floor (this path's floor)",
+     "dm_control_own_overhead_us_per_control_step", "us/control step dm_control's own"),
     ("dm_control env, LQR", "dm_control_lqr_control_steps_per_s", "control steps/s", "dm_control_lqr_overhead_ratio", "x floor"),
     ("dm_control env, LQR+NeuroDOB", "dm_control_neurodob_control_steps_per_s", "control steps/s", "dm_control_neurodob_overhead_ratio", "x floor"),
     ("NeuroDOB step (folded runtime)", "neurodob_inference_us", "us/step", "neurodob_mlp_run_us", "us MLP only"),
@@ -771,25 +937,37 @@ _ROWS = (
 )
 
 
+def _with_spread(res: dict, key: str, unit: str) -> str:
+    """``value unit``, and for a median of repetitions ``[min-max, n=N]``."""
+    sp = res.get("spread", {}).get(key)
+    cell = f"{_fmt(res[key])} {unit}"
+    if sp and sp.get("repeats", 0) > 1:
+        cell += f" [median of {sp['repeats']}: {_fmt(sp['min'])}-{_fmt(sp['max'])}]"
+    return cell
+
+
 def format_table(res: "BenchResult | dict") -> str:
     """The results (a :class:`BenchResult` or its flat JSON form) as a table for people, with the targets;
-    a missing number shows its reason."""
+    a missing number shows its reason, a median its range over the repetitions, failures come first."""
     if isinstance(res, BenchResult):
         res = res.to_dict()
     missing = res.get("missing", {})
+    failed = res.get("failed", {})
     lines = [f"neurodob bench{' (quick)' if res.get('quick') else ''}: plant {res.get('plant')}, road {res.get('road')}, "
              f"{res.get('physics_timestep_s')} s physics x {res.get('n_substeps')} per {res.get('control_timestep_s')} s control step",
              f"step path: {res.get('step_path')}"
              + (f" (fallback: {res['step_path_fallback_reason']})" if res.get("step_path_fallback_reason") else ""),
              f"machine: {res.get('cpu')}, {res.get('cpus')} CPUs, load average {res.get('load_avg_before', [0])[0]:.2f} -> "
-             f"{res.get('load_avg_after', [0])[0]:.2f}", ""]
+             f"{res.get('load_avg_after', [0])[0]:.2f}"]
+    lines += [f"FAILED: {what}: {why}" for what, why in failed.items()]
+    lines.append("")
     w = max(len(r[0]) for r in _ROWS)
     for label, k1, u1, k2, u2 in _ROWS:
         if k1 not in res:
             continue
-        cell = f"{_fmt(res[k1])} {u1}" if res[k1] is not None else missing.get(k1, "not measured")
+        cell = _with_spread(res, k1, u1) if res[k1] is not None else missing.get(k1, "not measured")
         if k2 and res.get(k2) is not None:
-            cell += f"   ({_fmt(res[k2])} {u2})"
+            cell += f"   ({_with_spread(res, k2, u2)})"
         tgt = TARGETS.get(k1) or TARGETS.get(k2 or "")
         if tgt:
             key = k1 if k1 in TARGETS else k2
