@@ -393,3 +393,203 @@ def test_physics_copy_branches_an_episode(share_model):
     main = drive(ph, actions)
     np.testing.assert_array_equal(main, branch)
     assert np.abs(main[:, S.E_Y]).max() > 0.05 and np.abs(ph.plant.wind.force_n) >= 0.0
+
+
+# ------------------------------------------------------------------------------ the sensors option
+def _drive(env, steps, ctl=None):
+    """Observation vectors (flat, task order), rewards and true signals of ``steps`` LQR-driven steps."""
+    ctl = ctl or MinimalLQR(env.physics.plant.cfg)
+    ts = env.reset()
+    obs, rew, truth = [env.task.observation_vector(env.physics)], [], [env.physics.signals()]
+    for _ in range(steps):
+        if ts.last():
+            break
+        ts = env.step([ctl.step(env.task.signals_seen(env.physics))])
+        obs.append(np.concatenate(list(ts.observation.values())))
+        rew.append(ts.reward)
+        truth.append(env.physics.signals())
+    return np.array(obs), np.array(rew), np.array(truth)
+
+
+def test_ideal_sensors_are_the_default_and_change_nothing():
+    a = _load("lane_keeping", "crosswind", time_limit=2.0, random=4)
+    b = _load("lane_keeping", "crosswind", time_limit=2.0, random=4, sensors="ideal")
+    assert a.task.sensor_config.name == b.task.sensor_config.name == "ideal"
+    for x, y in zip(_drive(a, 200), _drive(b, 200)):
+        np.testing.assert_array_equal(x, y)
+    assert a.task.sensors is None and b.task.sensors is None   # no sensor model runs under ideal
+
+
+def test_production_sensors_give_the_observation_what_the_sensors_report():
+    """Each observation is the output of a Sensors of the profile seeded from the episode seed and fed the
+    true signals once per step; the reward and the termination stay on the true state."""
+    from neurodob.sensing import Sensors, load_sensors
+    from neurodob.vehicle.bicycle import BicycleModel
+
+    env = _load("lane_keeping", "map2", time_limit=8.0, random=11, sensors="production")
+    obs, rew, truth = _drive(env, 800)
+    ph = env.physics
+    ref = Sensors(load_sensors("production"), BicycleModel.from_plant(ph.plant.cfg), 0.01, ph.preview_m())
+    ref.reset(np.random.SeedSequence(env.task.episode_seed).spawn(1)[0], truth[0],
+              ph.plant.tracker.curvature_ahead)
+    seen = np.array([ref.step(t).copy() for t in truth])
+    idx = [S.OBS_INDEX[k] for k in lane_keeping.OBS_KEYS]
+    np.testing.assert_array_equal(obs, seen[:, idx])
+    np.testing.assert_array_equal(rew, [lane_keeping.reward(t[S.E_Y], t[S.E_PSI]) for t in truth[1:]])
+    # the Kalman estimate of e_y is off the truth, by less than the camera's own 3 cm noise
+    err = obs[:, 0] - truth[:, S.E_Y]
+    assert 1e-4 < np.sqrt(np.mean(err ** 2)) < 0.03
+    # asking for the observation again (as dm_control does for the spec) does not step the sensors
+    before = env.task.observation_vector(ph)
+    env.observation_spec()
+    np.testing.assert_array_equal(env.task.observation_vector(ph), before)
+
+
+def test_sensor_noise_follows_the_seed():
+    def first_e_y(seed):
+        env = _load("lane_keeping", "map2", time_limit=1.0, random=seed, sensors="degraded")
+        return _drive(env, 100)[0][:, 0]
+
+    np.testing.assert_array_equal(first_e_y(5), first_e_y(5))
+    assert not np.array_equal(first_e_y(5), first_e_y(6))
+
+
+@pytest.mark.parametrize("bad,match", [("foggy", "foggy"), (3, "sensors must be a profile name")],
+                         ids=["unknown-name", "not-a-name"])
+def test_bad_sensor_option_is_one_line(bad, match):
+    from neurodob.errors import NeurodobError
+
+    with pytest.raises(NeurodobError, match=match) as info:
+        _load("lane_keeping", "map2", sensors=bad)
+    assert "\n" not in str(info.value)
+
+
+# --------------------------------------------------------------------- the preview controller's window
+def test_curvature_window_is_what_the_preview_controller_reads():
+    from neurodob.controllers import make_controller
+
+    env = _load("lane_keeping", "map1", time_limit=20.0, random=0, preview_window_steps=30)
+    ctl = make_controller("preview", plant=env.physics.plant.cfg)
+    assert tuple(env.observation_spec())[-1] == "curvature_window"
+    assert env.observation_spec()["curvature_window"].shape == (30,)
+    ts = env.reset()
+    ctl.reset(env.physics.road(), 0)
+    K, Kp = ctl.gains_at(env.physics.speed())
+    peak = 0.0
+    while not ts.last():
+        sig = env.physics.signals()
+        w = ts.observation["curvature_window"]
+        np.testing.assert_array_equal(w, ctl.previewed_curvature(sig[S.S]))
+        # so the preview law is a function of the observation alone
+        x = np.array([ts.observation[k][0] for k in ("e_y", "e_y_dot", "e_psi", "e_psi_dot")])
+        u = ctl.step(sig)
+        assert u == pytest.approx(-float(K @ x) - float(Kp @ w), abs=1e-12)
+        peak = max(peak, np.abs(w).max())
+        ts = env.step([u])
+    assert peak == pytest.approx(0.028, abs=0.002)   # map1's sharpest curve is in the window
+    gym_env = __import__("neurodob.tasks.gym_env", fromlist=["x"]).LaneKeepingGymEnv(
+        "map2", task_kwargs={"time_limit": 0.1, "preview_window_steps": 20})
+    assert gym_env.observation_space.shape == (9 + 20,)
+
+
+@pytest.mark.parametrize("bad", [-1, 2001, 2.5, True], ids=["negative", "too-long", "float", "bool"])
+def test_bad_preview_window_is_one_line(bad):
+    with pytest.raises(InputError, match=r"preview_window_steps = .* allowed an integer in \[0, 2000\]"):
+        _load("lane_keeping", "map2", preview_window_steps=bad)
+
+
+# ---------------------------------------------------------------------------- seeds and determinism
+@pytest.mark.parametrize("domain,task", tasks.ALL_TASKS, ids=TASK_IDS)
+def test_deterministic_tasks_say_so_and_ignore_the_seed(domain, task):
+    """``task.deterministic`` (and the ``deterministic`` tag, for the default options): no draw changes the
+    episode, so two seeds give one run; every other task differs across seeds."""
+    t_s = 15.0 if "crosswind" in task else 0.5   # long enough for the first gust (8 s apart on average)
+
+    def run(seed, **kw):
+        env = _load(domain, task, time_limit=t_s, random=seed, **kw)
+        obs, rew, _ = _drive(env, int(round(t_s / 0.01)))
+        return env.task.deterministic, np.concatenate([obs.ravel(), rew])
+
+    det, a = run(1)
+    assert det == ((domain, task) in tasks.DETERMINISTIC)
+    _, b = run(2)
+    assert np.array_equal(a, b) == det
+    if det:   # a random start is one keyword away
+        det_r, c = run(1, random_start=True)
+        assert not det_r and not np.array_equal(c, a)
+        assert not run(1, sensors="production")[0]
+
+
+# ----------------------------------------------------------------------------- run_episode / policy
+def test_run_episode_is_the_hand_driven_episode():
+    """tasks.run_episode(env, controller, seed) handles the road, the signals and the action scale: its
+    numbers are those of the explicit loop (neurodob suite's episode)."""
+    from neurodob.controllers import make_controller
+
+    for task in ("map2_normalised", "crosswind"):
+        env = tasks.load("lane_keeping", task, task_kwargs={"random": 17, "time_limit": 3.0})
+        ctl = make_controller("lqr-ff", plant=env.physics.plant.cfg)
+        got = tasks.run_episode(env, ctl, seed=17)
+
+        env2 = tasks.load("lane_keeping", task, task_kwargs={"random": 17, "time_limit": 3.0})
+        scale = 1.0 / env2.physics.plant.max_steer_rad if task.endswith("_normalised") else 1.0
+        ts = env2.reset()
+        ctl.reset(env2.physics.road(), 17)
+        ret, sq, n = 0.0, 0.0, 0
+        while not ts.last():
+            ts = env2.step([ctl.step(env2.physics.signals()) * scale])
+            ret += ts.reward
+            sq += env2.physics.lateral_error() ** 2
+            n += 1
+        assert got == {"return": ret, "rmse_e_y_m": math.sqrt(sq / n), "steps": n, "termination": "time_limit",
+                       "lane_departures": 0, "discount": 1.0}
+        assert n == 300 and 290.0 < ret <= 300.0
+    # seed None continues the task's stream and hands the controller the seed the task drew
+    seen = []
+
+    class Spy(MinimalLQR):
+        def reset(self, road=None, seed=None):
+            seen.append((road.name, seed))
+
+    env = tasks.load("lane_keeping", "map2", task_kwargs={"random": 3, "time_limit": 0.2})
+    tasks.run_episode(env, Spy(env.physics.plant.cfg))
+    assert seen == [("map2", env.task.episode_seed)]
+
+
+def test_controller_policy_feeds_the_sensors_output_and_attaches_them():
+    from neurodob.controllers import make_controller
+
+    env = tasks.load("lane_keeping", "map2", task_kwargs={"random": 2, "time_limit": 1.0, "sensors": "production"})
+    inner = make_controller("lqr", plant=env.physics.plant.cfg)
+    reads, attached = [], []
+
+    class Recorder:
+        name = "recorder"
+
+        def attach_sensors(self, sensors):
+            attached.append(sensors)
+
+        def reset(self, road=None, seed=None):
+            inner.reset(road, seed)
+
+        def step(self, obs):
+            reads.append(obs.copy())
+            return inner.step(obs)
+
+    ts = env.reset()
+    policy = tasks.ControllerPolicy(env, Recorder())
+    policy.reset(2)
+    truth = []
+    while not ts.last():
+        truth.append(env.physics.signals())
+        ts = env.step(policy(ts))
+    assert attached == [env.task.sensors]
+    reads, truth = np.array(reads), np.array(truth)
+    assert not np.array_equal(reads[:, S.E_Y], truth[:, S.E_Y])           # the controller reads the sensors
+    np.testing.assert_array_equal(reads[:, S.S], truth[:, S.S])            # which leave the arc length true
+
+
+def test_controller_policy_refuses_a_lateral_controller_on_a_longitudinal_task():
+    env = _load("lane_keeping", "map2", longitudinal_control=True)
+    with pytest.raises(InputError, match="commands no acceleration"):
+        tasks.ControllerPolicy(env, MinimalLQR(env.physics.plant.cfg))

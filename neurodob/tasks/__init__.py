@@ -10,8 +10,20 @@ Every domain module listed in ``_DOMAINS`` defines ``SUITE`` (a
 factories' ``**task_kwargs`` pass on to the Task); its task factories take ``time_limit``, ``random``,
 ``environment_kwargs`` and their own keyword arguments (``plant=...``, ``preview_s=...``,
 ``normalised_action=True``), passed through ``task_kwargs``; :func:`load` refuses any other name.
-Tags: ``paper`` (the paper's maps), ``robustness``, ``speed``, ``generalisation``, and ``benchmarking``
-for the ``*_normalised`` tasks only (actions in [-1, 1], random start: dm_control's convention).
+Tags: ``paper`` (the paper's maps), ``robustness``, ``speed``, ``generalisation``, ``road3d``,
+``benchmarking`` for the ``*_normalised`` tasks only (actions in [-1, 1], random start: dm_control's
+convention), and ``deterministic`` (:data:`DETERMINISTIC`) for the 12 tasks whose episodes, with the default
+options, do not depend on the seed (every episode the same run: evaluate them once, or pass
+``random_start=True``). The authoritative answer for a loaded task, options included, is
+``env.task.deterministic``.
+
+A neurodob controller drives an episode with :func:`run_episode` (or step by step with
+:class:`ControllerPolicy`)::
+
+    env = tasks.load("lane_keeping", "map2_normalised", task_kwargs={"random": 0})
+    result = tasks.run_episode(env, make_controller("lqr", plant=env.physics.plant.cfg), seed=0)
+
+:mod:`neurodob.tasks.vector_env` runs N cars in one process behind Gymnasium's ``VectorEnv``.
 
 Importing this package chooses a rendering backend only where none is chosen and none can work
 otherwise: ``MUJOCO_GL=egl`` when ``MUJOCO_GL`` is unset and no display is present (``DISPLAY`` or
@@ -31,6 +43,7 @@ if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.enviro
 # The domains, imported explicitly as dm_control.suite does: each module defines ``SUITE``.
 # (``neurodob.tasks.gym_env``, the Gymnasium adapter, is not a domain and is imported only by its users.)
 from neurodob.tasks import lane_keeping  # noqa: E402
+from neurodob.tasks.episode import ControllerPolicy, run_episode  # noqa: E402
 
 _DOMAINS = {"lane_keeping": lane_keeping}
 ALL_TASKS = tuple((d, t) for d, mod in sorted(_DOMAINS.items()) for t in mod.SUITE)
@@ -50,6 +63,7 @@ ROBUSTNESS = _tagged("robustness")
 SPEED = _tagged("speed")
 GENERALISATION = _tagged("generalisation")
 ROAD3D = _tagged("road3d")
+DETERMINISTIC = _tagged("deterministic")   # tasks whose episodes ignore the seed (default options)
 
 
 def _listing() -> str:
@@ -93,5 +107,5 @@ def _accepted_kwargs(factory, domain) -> set:
     return named
 
 
-__all__ = ["load", "ALL_TASKS", "TASKS_BY_DOMAIN", "ALL_TAGS", "TASKS_BY_TAG", "PAPER", "BENCHMARKING",
-           "ROBUSTNESS", "SPEED", "GENERALISATION", "ROAD3D"]
+__all__ = ["load", "run_episode", "ControllerPolicy", "ALL_TASKS", "TASKS_BY_DOMAIN", "ALL_TAGS", "TASKS_BY_TAG",
+           "PAPER", "BENCHMARKING", "ROBUSTNESS", "SPEED", "GENERALISATION", "ROAD3D", "DETERMINISTIC"]

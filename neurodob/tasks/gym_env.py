@@ -1,6 +1,6 @@
 """Gymnasium wrapper of the dm_control lane-keeping tasks (optional extra ``gym``).
 
-Install with ``pip install neurodob[gym]`` (gymnasium >= 1.0). Then::
+Install the extra from a clone with ``pip install -e '.[gym]'`` (gymnasium >= 1.0). Then::
 
     from neurodob.tasks.gym_env import LaneKeepingGymEnv
     env = LaneKeepingGymEnv("map2", task_kwargs={"plant": "default"})
@@ -15,7 +15,9 @@ steering actuator's range, or with longitudinal control shape (2,), [road-wheel 
 acceleration command [m/s^2]] (:mod:`tasks.lane_keeping`). ``terminated`` is True when the dm_env episode ends with discount 0 (the
 car left its lane, or the physics diverged); ``truncated`` when it ends with discount 1 (time limit
 or end of road). ``info`` holds ``termination`` (the reason, or None), ``time_s``, ``discount`` and
-``signals`` (the full :mod:`neurodob.signals` vector, for neurodob controllers).
+``signals`` (the full :mod:`neurodob.signals` vector a neurodob controller reads: through the task's
+``sensors`` when it has any, ``task.signals_seen``). Task options that add observations (``speed_set``,
+``curvature_window`` of ``preview_window_steps``) lengthen the Box in the task's key order.
 
 ``reset(seed=s)`` reseeds the task's random state, so the same seed gives the same episode; without
 a seed the episodes continue the task's own stream. ``render_mode="rgb_array"`` renders the
@@ -23,17 +25,13 @@ a seed the episodes continue the task's own stream. ``render_mode="rgb_array"`` 
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 try:
     import gymnasium as gym
     from gymnasium import spaces
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError("tasks.gym_env needs gymnasium: pip install 'neurodob[gym]'") from exc
+    raise ImportError("neurodob.tasks.gym_env needs gymnasium: pip install -e '.[gym]' in the neurodob clone") from exc
 
 
 class LaneKeepingGymEnv(gym.Env):
@@ -49,7 +47,7 @@ class LaneKeepingGymEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: allowed None or 'rgb_array'")
         self._env = tasks.load(domain, task_name, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)
-        self._keys = tuple(self._env.observation_spec())   # the task's order (OBS_KEYS, then its extra keys)
+        self._task = self._env.task
         a = self._env.action_spec()
         self.action_space = spaces.Box(low=np.asarray(a.minimum, np.float64).reshape(a.shape),
                                        high=np.asarray(a.maximum, np.float64).reshape(a.shape), dtype=np.float64)
@@ -66,12 +64,14 @@ class LaneKeepingGymEnv(gym.Env):
         return self._env
 
     def _obs(self, ts) -> np.ndarray:
-        return np.concatenate([np.asarray(ts.observation[k], np.float64).ravel() for k in self._keys])
+        # the task's flat observation of this step (a fresh array): the concatenation of ts.observation in
+        # its key order, which the task's dict only holds views of
+        return self._task.last_observation
 
     def _info(self, ts) -> dict:
         ph = self._env.physics
         return {"termination": ph.termination_reason, "time_s": ph.plant.time_s,
-                "discount": ts.discount, "signals": ph.signals()}
+                "discount": ts.discount, "signals": self._task.signals_seen(ph)}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -39,10 +39,52 @@ the car (it never reverses it; :meth:`neurodob.vehicle.plant.Plant.step`); profi
 A non-finite action raises :class:`neurodob.errors.InputError`; a finite action outside the bounds is
 clipped to them (as the steering actuator would saturate).
 
-Observations (an ``OrderedDict`` of float64 arrays of shape (1,)): ``e_y`` [m], ``e_y_dot`` [m/s],
-``e_psi`` [rad], ``e_psi_dot`` [rad/s], ``speed`` [m/s], ``yaw_rate`` [rad/s], ``curvature`` [1/m],
-``curvature_preview`` [1/m] (``preview_s`` ahead at the set speed), ``steer_applied`` [rad]. The full
-:mod:`neurodob.signals` vector every neurodob controller takes is ``physics.signals()``.
+Observations (an ``OrderedDict`` of float64 arrays, in this order; ``task.observation_vector(physics)`` is the
+same as one flat vector, which the Gymnasium adapter returns):
+
+====================== ======= ================================================================================
+key                    shape   contents
+====================== ======= ================================================================================
+``e_y``                (1,)    lateral offset of the CG from the lane centre, left positive [m]
+``e_y_dot``            (1,)    its rate [m/s]
+``e_psi``              (1,)    heading error psi - psi_road(s) [rad]
+``e_psi_dot``          (1,)    its rate [rad/s]
+``speed``              (1,)    longitudinal speed V_x [m/s]
+``yaw_rate``           (1,)    r [rad/s]
+``curvature``          (1,)    road curvature at the car [1/m]
+``curvature_preview``  (1,)    the curvature ``preview_s`` (default 1 s) of travel at the set speed ahead [1/m]
+``steer_applied``      (1,)    mean applied road-wheel angle of the front wheels [rad]
+``speed_set``          (1,)    only with ``longitudinal_control``: the set speed at the car [m/s]
+``curvature_window``   (N,)    only with ``preview_window_steps=N``: the curvature [1/m] at s + j V T_s,
+                               j = 0 .. N-1 (T_s = 0.01 s, V the set speed; with a ``curves`` speed profile the
+                               measured V_x), read from the road map at the arc length s: exactly the window the
+                               ``preview`` controller reads (N = 30; ``preview-dob``: 20). Without it the agent sees
+                               two curvature samples where ``preview`` sees 30.
+====================== ======= ================================================================================
+
+What the neurodob controllers read instead is the full :mod:`neurodob.signals` vector,
+``task.signals_seen(physics)`` (the same vector through the sensors; ``physics.signals()`` is the exact state):
+LQR the four errors (and the speed, when gain scheduled), LQR+FF also ``curvature``; the DOBs also
+``steer_applied`` and the speed; NeuroDOB the features of its network (:mod:`neurodob.learning.features`,
+which may include the curvature ahead on the road map); ``preview`` the errors and the map ahead of ``s`` (the
+``curvature_window`` above). Every one of those is in the observation except the map look-ahead, which
+``preview_window_steps`` adds.
+
+Sensors (task keyword ``sensors``, default ``"ideal"``): a profile name (``ideal``, ``production``,
+``degraded``), a YAML path or a :class:`neurodob.sensing.SensorConfig`, read once by
+:func:`neurodob.sensing.load_sensors`. Under any profile but ``ideal`` each episode runs a
+:class:`neurodob.sensing.Sensors` (``task.sensors``), reset in ``initialize_episode`` with noise seeded from
+``SeedSequence(task.episode_seed).spawn(1)[0]`` and fed the true signals once per control step; the
+observations above (and ``signals_seen``) are then what it reports: the held, delayed, noisy camera frame or the
+Kalman estimate (table in :mod:`neurodob.sensing.sensors`). ``curvature_window`` stays the map's, as the
+preview controller's. The reward, the termination and every accessor of :class:`Physics` stay on the true
+state. ``ideal`` runs no sensor model (``task.sensors`` is None): bit-identical to a task without the option.
+Note that :meth:`Physics.copy` does not copy the task's sensors.
+
+Seeds: ``task.deterministic`` is True when no episode depends on the seed (no road drawn per episode, a
+fixed start, no gusts, ideal sensors): its episodes are all the same run. The ``deterministic`` tag
+(:data:`neurodob.tasks.DETERMINISTIC`) lists the tasks for which that holds with the default options (12 of
+the 19); ``random_start=True`` gives any task the ``*_normalised`` tasks' random start.
 
 Reward, in [0, 1]: ``exp(-ln(10) * ((e_y / 0.5 m)^2 + (e_psi / 0.1 rad)^2))`` — 1 on the centreline,
 0.1 at 0.5 m or 0.1 rad (the LQR's Bryson scales); a Gaussian ``rewards.tolerance`` in closed form.
@@ -101,6 +143,7 @@ _OBS_INDEX = (S.E_Y, S.E_Y_DOT, S.E_PSI, S.E_PSI_DOT, S.SPEED, S.YAW_RATE, S.CUR
 _OBS_TAKE = np.array(_OBS_INDEX)
 _N_KEYS = len(OBS_KEYS)
 BENCHMARK_START = {"initial_offset_m": 0.2, "initial_heading_rad": 0.02}  # the *_normalised tasks' random start
+MAX_PREVIEW_WINDOW_STEPS = 2000   # preview_window_steps' bound (the preview controller's horizon bound)
 
 SUITE = containers.TaggedTasks()
 
@@ -141,6 +184,7 @@ def _make_env(road, cfg: PlantConfig, time_limit, random, environment_kwargs, ro
         road = generate_road(road_params, 0)   # placeholder until the first episode draws its own
     physics = Physics.from_plant(Plant(cfg, load_road(road)))
     task = LaneKeeping(road_params=road_params, random=random, **task_kwargs)
+    task._seeded_plant = cfg.wind.gust_force_n != 0.0   # gusts drawn from the episode seed
     if time_limit is None:
         time_limit = physics.plant.road_time_s()
     environment_kwargs = environment_kwargs or {}
@@ -149,19 +193,19 @@ def _make_env(road, cfg: PlantConfig, time_limit, random, environment_kwargs, ro
 
 
 # ---------------------------------------------------------------------------------------- tasks
-@SUITE.add("paper")
+@SUITE.add("paper", "deterministic")
 def map1(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """The paper's training road (curvature up to 0.028 1/m) at the plant's speed (50 km/h)."""
     return _make_env("map1", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("paper")
+@SUITE.add("paper", "deterministic")
 def map2(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """The paper's unseen test road (|curvature| 0.004-0.008 1/m)."""
     return _make_env("map2", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("paper")
+@SUITE.add("paper", "deterministic")
 def map3(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """The paper's third road."""
     return _make_env("map3", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
@@ -175,7 +219,7 @@ def random_road(time_limit=None, random=None, environment_kwargs=None, plant="de
                      road_params=road_params, **task_kwargs)
 
 
-@SUITE.add("robustness")
+@SUITE.add("robustness", "deterministic")
 def low_friction(time_limit=None, random=None, environment_kwargs=None, plant="default",
                  friction: float = LOW_FRICTION_MU, **task_kwargs):
     """map2 on a low-grip surface: road friction mu = 0.4 (the surface mu the tyres see)."""
@@ -201,7 +245,7 @@ def _speed_task(kmh: float):
 
 
 for _kmh in (30.0, 50.0, 80.0):
-    SUITE.add("speed")(_speed_task(_kmh))
+    SUITE.add("speed", "deterministic")(_speed_task(_kmh))
 del _kmh
 
 
@@ -228,31 +272,31 @@ del _base
 
 # Roads in three dimensions (neurodob/data/roads/<task>.yaml, made by neurodob.road.profiles.task_road_specs):
 # the wheels touch the road surface and the tyre forces act in the contact plane (neurodob.vehicle.contact).
-@SUITE.add("road3d")
+@SUITE.add("road3d", "deterministic")
 def banked(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """map2 superelevated by the highway design rule (AASHTO method 1 at 50 km/h, e_max 8 %: 2.3-4.6 %)."""
     return _make_env("banked", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("road3d")
+@SUITE.add("road3d", "deterministic")
 def crown(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """A straight-heavy road with a 2 % crown: the lane falls 2 % to the right (~0.2 m/s^2 lateral gravity)."""
     return _make_env("crown", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("road3d")
+@SUITE.add("road3d", "deterministic")
 def hilly(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """map2 over hills: grades of +-6 % joined by vertical curves (the speed hold climbs and brakes)."""
     return _make_env("hilly", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("road3d")
+@SUITE.add("road3d", "deterministic")
 def rough(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """map2 with ISO 8608 class C roughness (G_d(n0) = 256e-6 m^3): the suspension and tyre loads vary."""
     return _make_env("rough", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
 
 
-@SUITE.add("road3d")
+@SUITE.add("road3d", "deterministic")
 def split_mu(time_limit=None, random=None, environment_kwargs=None, plant="default", **task_kwargs):
     """map2 with split friction from its first spiral on: mu 0.9 left of the lane centre, 0.3 right of it."""
     return _make_env("split_mu", _plant_cfg(plant), time_limit, random, environment_kwargs, **task_kwargs)
@@ -280,6 +324,8 @@ class Physics(mujoco.Physics):
         self.plant = plant
         self._signals = np.zeros(S.N_OBS)
         self._scratch = np.zeros(S.N_OBS)
+        self._vals = self._signals.tolist()   # the same signals as python floats (the accessors read them)
+        self._n_steps = 0                     # control periods stepped since the episode began
         self._steer_cmd = 0.0
         self._accel_cmd = None
         self._preview_m = _DEFAULT_PREVIEW_S * plant.cfg.speed.speed_mps
@@ -296,6 +342,8 @@ class Physics(mujoco.Physics):
         # copy the data once more so that the next step starts exactly where this physics' would
         mj.mj_copyData(plant.data, plant.model, self.plant.data)
         new._signals[:] = self._signals
+        new._vals = list(self._vals)
+        new._n_steps = self._n_steps
         new._steer_cmd = self._steer_cmd
         new._accel_cmd = self._accel_cmd
         new._preview_m = self._preview_m
@@ -320,6 +368,8 @@ class Physics(mujoco.Physics):
         self._accel_cmd = None
         self.termination_reason = None
         self.plant.observation(self._signals, self._preview_m)
+        self._vals = self._signals.tolist()
+        self._n_steps = 0
 
     def set_steering(self, steer_rad: float) -> None:
         """Commanded road-wheel angle [rad] for the next :meth:`step` (validated by the Task)."""
@@ -351,16 +401,26 @@ class Physics(mujoco.Physics):
             return
         new = self._scratch
         plant.observation(new, self._preview_m)
-        if not np.isfinite(new).all():  # keep the last finite signals; the reason says what happened
+        vals = new.tolist()
+        # a finite sum means every value is finite (one python sum, not a numpy reduction); only a sum that
+        # overflowed or is non-finite asks numpy, so the test is exactly "all finite"
+        if not math.isfinite(sum(vals)) and not np.isfinite(new).all():
+            # keep the last finite signals; the reason says what happened
             self.termination_reason = f"diverged: non-finite observation at t = {plant.time_s:.2f} s"
             return
         self._signals, self._scratch = new, self._signals
+        self._vals = vals
+        self._n_steps += 1
 
     # -- named accessors (values after the last step)
     def signals(self, indices: np.ndarray | None = None) -> np.ndarray:
         """The full :mod:`neurodob.signals` vector (a fresh array): what neurodob controllers take; with
         ``indices`` (an int array of :mod:`neurodob.signals` indices) only those entries, in that order."""
         return self._signals.copy() if indices is None else self._signals.take(indices)
+
+    def preview_m(self) -> float:
+        """Distance of ``curvature_preview`` ahead of the car [m] (``preview_s`` at the set speed)."""
+        return self._preview_m
 
     def steer_command(self) -> float:
         """The road-wheel angle commanded for the next :meth:`step` [rad] (after the Task's clip)."""
@@ -376,40 +436,40 @@ class Physics(mujoco.Physics):
 
     def lateral_error(self) -> float:
         """e_y: lateral offset of the CG from the lane centre, left positive [m]."""
-        return float(self._signals[S.E_Y])
+        return self._vals[S.E_Y]
 
     def lateral_error_rate(self) -> float:
-        return float(self._signals[S.E_Y_DOT])
+        return self._vals[S.E_Y_DOT]
 
     def heading_error(self) -> float:
         """e_psi = psi - psi_road(s) [rad]."""
-        return float(self._signals[S.E_PSI])
+        return self._vals[S.E_PSI]
 
     def heading_error_rate(self) -> float:
-        return float(self._signals[S.E_PSI_DOT])
+        return self._vals[S.E_PSI_DOT]
 
     def speed(self) -> float:
         """Longitudinal speed V_x [m/s]."""
-        return float(self._signals[S.SPEED])
+        return self._vals[S.SPEED]
 
     def yaw_rate(self) -> float:
         """r [rad/s]."""
-        return float(self._signals[S.YAW_RATE])
+        return self._vals[S.YAW_RATE]
 
     def curvature(self) -> float:
         """Road curvature at the car [1/m]."""
-        return float(self._signals[S.CURVATURE])
+        return self._vals[S.CURVATURE]
 
     def curvature_preview(self) -> float:
-        return float(self._signals[S.CURVATURE_PREVIEW])
+        return self._vals[S.CURVATURE_PREVIEW]
 
     def steer_applied(self) -> float:
         """Mean applied road-wheel angle of the front wheels [rad]."""
-        return float(self._signals[S.STEER_APPLIED])
+        return self._vals[S.STEER_APPLIED]
 
     def arc_length(self) -> float:
         """Distance along the road [m]."""
-        return float(self._signals[S.S])
+        return self._vals[S.S]
 
     def tyre_forces(self) -> np.ndarray:
         """(4, 3) wheel-frame [Fx, Fy, Fz] of FL, FR, RL, RR [N]."""
@@ -465,40 +525,129 @@ class LaneKeeping(base.Task):
     Parameters
     ----------
     road_params : a :class:`RoadGeneratorParams` to draw a new road every episode, or None.
-    preview_s : curvature preview horizon [s of travel at the set speed].
+    preview_s : curvature preview horizon of ``curvature_preview`` [s of travel at the set speed].
     initial_offset_m, initial_heading_rad : amplitude of a uniform random initial e_y [m] and e_psi [rad].
+    random_start : draw the start as the ``*_normalised`` tasks do (:data:`BENCHMARK_START`: e_y within
+        +-0.2 m, e_psi within +-0.02 rad), so that repeated episodes of an otherwise deterministic task differ;
+        a non-zero ``initial_offset_m`` or ``initial_heading_rad`` overrides that amplitude.
     normalised_action : actions in [-1, 1] (a fraction of the steering range) instead of the road-wheel
         angle [rad].
     longitudinal_control : a second action entry, the longitudinal acceleration command [m/s^2] (module doc).
-    random : seed or ``numpy.random.RandomState`` for the episode draws (gust seed, initial state, road).
+    sensors : the sensor profile the observations come through: a built-in name (``ideal``, the default and
+        the exact state; ``production``; ``degraded``), a YAML path, or a
+        :class:`neurodob.sensing.SensorConfig` (read once, by :func:`neurodob.sensing.load_sensors`).
+    preview_window_steps : N > 0 adds the observation ``curvature_window``, shape (N,): the road curvature
+        [1/m] at the car and at the N - 1 points one control step of travel apart ahead of it, the window
+        the ``preview`` controller reads (N = 30 for ``preview``, 20 for ``preview-dob``); 0 (default): none.
+    random : seed or ``numpy.random.RandomState`` for the episode draws (gust seed, initial state, road,
+        sensor noise).
     """
 
     def __init__(self, road_params: RoadGeneratorParams | None = None, preview_s: float = _DEFAULT_PREVIEW_S,
-                 initial_offset_m: float = 0.0, initial_heading_rad: float = 0.0, normalised_action: bool = False,
-                 longitudinal_control: bool = False, random=None):
+                 initial_offset_m: float = 0.0, initial_heading_rad: float = 0.0, random_start: bool = False,
+                 normalised_action: bool = False, longitudinal_control: bool = False, sensors="ideal",
+                 preview_window_steps: int = 0, random=None):
         if not (preview_s >= 0.0 and math.isfinite(preview_s)):
             raise InputError(f"preview_s = {preview_s!r}: must be >= 0")
         if not (initial_offset_m >= 0.0 and initial_heading_rad >= 0.0):
             raise InputError("initial_offset_m and initial_heading_rad are amplitudes: must be >= 0")
+        if (isinstance(preview_window_steps, (bool, np.bool_))
+                or not isinstance(preview_window_steps, (int, np.integer))
+                or not 0 <= preview_window_steps <= MAX_PREVIEW_WINDOW_STEPS):
+            raise InputError(f"preview_window_steps = {show_value(preview_window_steps)} is out of range; allowed "
+                             f"an integer in [0, {MAX_PREVIEW_WINDOW_STEPS}] (control steps of curvature ahead)")
+        if random_start:
+            initial_offset_m = initial_offset_m or BENCHMARK_START["initial_offset_m"]
+            initial_heading_rad = initial_heading_rad or BENCHMARK_START["initial_heading_rad"]
         self._road_params = road_params
         self._preview_s = preview_s
         self._offset = initial_offset_m
         self._heading = initial_heading_rad
         self.normalised_action = bool(normalised_action)
         self.longitudinal_control = bool(longitudinal_control)
+        self.sensor_config = _load_sensor_profile(sensors)
+        # None when the profile is ideal: the observation is then the exact state, with no per-step cost
+        self._sensor_cfg = None if self.sensor_config.is_ideal else self.sensor_config
+        self.sensors = None        # the episode's neurodob.sensing.Sensors (built at the first episode)
+        self._sensors_plant = None
+        self._sensed_step = -1     # the physics' step count the sensors last saw
+        self._window_n = int(preview_window_steps)
+        self._window_offsets_m = None
+        self._road_s = self._road_curvature = None
+        self._keys = OBS_KEYS + (("speed_set",) if self.longitudinal_control else ()) + (
+            ("curvature_window",) if self._window_n else ())
+        sizes = [1] * len(self._keys)
+        if self._window_n:
+            sizes[-1] = self._window_n
+        ends = np.cumsum(sizes).tolist()
+        self._slices = tuple(zip([0] + ends[:-1], ends))
+        self._n_flat = ends[-1]
+        self._plain = len(self._keys) == _N_KEYS   # the nine signals alone: one take, nine views
         self._lane_limit_m = math.inf
+        self._seeded_plant = False   # set by the factories: the plant draws gusts from the episode seed
+        self.episode_seed: int | None = None   # the seed the last episode drew (plant gusts, sensors)
+        self.last_observation: np.ndarray | None = None   # the flat vector of the last get_observation
         super().__init__(random=random)
 
+    # -- what the task is
+    @property
+    def observation_keys(self) -> tuple:
+        """The observation names, in order (:data:`OBS_KEYS`, then ``speed_set``, ``curvature_window``)."""
+        return self._keys
+
+    @property
+    def observation_size(self) -> int:
+        """Length of the flat observation (:meth:`observation_vector`)."""
+        return self._n_flat
+
+    @property
+    def deterministic(self) -> bool:
+        """True when no episode depends on the seed: no road drawn per episode, a fixed start, no gusts and
+        exact sensors. Every episode of such a task is then the same run (the seed is ignored), so one
+        episode says all; ``random_start=True`` (or ``initial_offset_m``) makes it random."""
+        return not (self._road_params is not None or self._offset or self._heading or self._seeded_plant
+                    or self._sensor_cfg is not None)
+
+    # -- episode
     def initialize_episode(self, physics: Physics) -> None:
         rng = self.random
         seed = int(rng.randint(2**31 - 1))
+        self.episode_seed = seed
         if self._road_params is not None:
             physics.reload_road(generate_road(self._road_params, int(rng.randint(2**31 - 1))))
         e_y0 = rng.uniform(-self._offset, self._offset) if self._offset else 0.0
         e_psi0 = rng.uniform(-self._heading, self._heading) if self._heading else 0.0
         physics.reset_episode(seed, e_y0, e_psi0, self._preview_s)
         self._lane_limit_m = physics.lane_limit_m()
+        if self._window_n:
+            self._bind_window(physics.plant)
+        if self._sensor_cfg is not None:
+            self._start_sensors(physics, seed)
         super().initialize_episode(physics)  # dm_control: subclasses delegate after their own initialisation
+
+    def _bind_window(self, plant: Plant) -> None:
+        """The road's curvature grid and the window's offsets for ``curvature_window``."""
+        road = plant.road
+        self._road_s = np.ascontiguousarray(road.s_m, dtype=float)
+        self._road_curvature = np.ascontiguousarray(road.curvature_1pm, dtype=float)
+        # the preview controller's spacing at constant speed: one control step at the set speed
+        self._window_offsets_m = (None if plant.speed_profile is not None else
+                                  np.arange(self._window_n) * float(plant.cfg.speed.speed_mps
+                                                                    * plant.control_timestep_s))
+
+    def _start_sensors(self, physics: Physics, seed: int) -> None:
+        """The episode's sensors, seeded from the episode seed (``SeedSequence(seed).spawn(1)[0]``)."""
+        from neurodob.sensing import Sensors
+        from neurodob.vehicle.bicycle import BicycleModel
+
+        plant = physics.plant
+        s = self.sensors
+        if s is None or s.preview_m != physics.preview_m() or self._sensors_plant is not plant.cfg:
+            self.sensors = s = Sensors(self._sensor_cfg, BicycleModel.from_plant(plant.cfg),
+                                       plant.control_timestep_s, physics.preview_m())
+            self._sensors_plant = plant.cfg
+        s.reset(np.random.SeedSequence(seed).spawn(1)[0], physics.signals(), plant.tracker.curvature_ahead)
+        self._sensed_step = -1
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         lim = physics.plant.max_steer_rad
@@ -514,13 +663,12 @@ class LaneKeeping(base.Task):
                                   name="steer_rad\taccel_mps2")
 
     def before_step(self, action, physics: Physics) -> None:
-        what = "normalised steering command in [-1, 1]" if self.normalised_action else "road-wheel angle [rad]"
         a = np.asarray(action, dtype=np.float64)
         if self.longitudinal_control:
             if a.size != 2:
-                raise InputError(f"action must hold a {what} and an acceleration command "
+                raise InputError(f"action must hold a {self._action_what()} and an acceleration command "
                                  f"({'in [-1, 1]' if self.normalised_action else '[m/s^2]'}); got shape {a.shape}")
-            u, acc = (float(x) for x in a.reshape(-1))
+            u, acc = a.ravel().tolist()
             if not math.isfinite(acc):
                 raise InputError(f"action: the acceleration command must be finite, got {acc!r}")
             lo, hi = ACCEL_RANGE_MPS2
@@ -530,48 +678,107 @@ class LaneKeeping(base.Task):
             physics.set_acceleration(hi if acc > hi else (lo if acc < lo else acc))
         else:
             if a.size != 1:
-                raise InputError(f"action must hold one {what}; got shape {a.shape}")
-            u = float(a.reshape(-1)[0])
+                raise InputError(f"action must hold one {self._action_what()}; got shape {a.shape}")
+            u = a.item()
         if not math.isfinite(u):
-            raise InputError(f"action ({what}) must be finite, got {u!r}")
+            raise InputError(f"action ({self._action_what()}) must be finite, got {u!r}")
         lim = physics.plant.max_steer_rad
         if self.normalised_action:
             u = (1.0 if u > 1.0 else (-1.0 if u < -1.0 else u)) * lim
         physics.set_steering(lim if u > lim else (-lim if u < -lim else u))  # documented clip
 
+    def _action_what(self) -> str:
+        return "normalised steering command in [-1, 1]" if self.normalised_action else "road-wheel angle [rad]"
+
     # no observation_spec: dm_control infers it from an observation, which keeps environment_kwargs such
     # as flat_observation=True working (a Task's own spec would be returned as is, unflattened)
 
-    def get_observation(self, physics: Physics):
-        vals = physics.signals(_OBS_TAKE)   # one fresh array per step, nine (1,) views into it
-        obs = collections.OrderedDict(zip(OBS_KEYS, (vals[i:i + 1] for i in range(_N_KEYS))))
+    def signals_seen(self, physics: Physics) -> np.ndarray:
+        """The full :mod:`neurodob.signals` vector as the sensors report it (a fresh array): what a neurodob
+        controller reads on this task (``physics.signals()``, the exact state, under ``ideal`` sensors)."""
+        if self.sensors is None:
+            return physics.signals()
+        return self._sensed(physics).copy()
+
+    def _sensed(self, physics: Physics) -> np.ndarray:
+        """The sensors' vector for the physics' current step (stepped once per control step, however often
+        the observation is asked for: dm_control also asks for one to infer the observation spec)."""
+        n = physics._n_steps
+        if n != self._sensed_step:
+            self.sensors.step(physics._signals)
+            self._sensed_step = n
+        return self.sensors.out
+
+    def observation_vector(self, physics: Physics, out: np.ndarray | None = None) -> np.ndarray:
+        """The observation as one flat float64 vector in :attr:`observation_keys` order (a fresh array, or
+        written into ``out``, shape (:attr:`observation_size`,)); :meth:`get_observation` holds views of it."""
+        src = physics._signals if self.sensors is None else self._sensed(physics)
+        if out is None:
+            if self._plain:
+                return src.take(_OBS_TAKE)
+            out = np.empty(self._n_flat)
+        src.take(_OBS_TAKE, out=out[:_N_KEYS])
+        j = _N_KEYS
         if self.longitudinal_control:
-            obs["speed_set"] = np.array([physics.speed_set()])
-        return obs
+            out[j] = physics.speed_set()
+            j += 1
+        if self._window_n:
+            if self._road_s is None:   # asked before the first episode (dm_control's spec inference)
+                self._bind_window(physics.plant)
+            offsets = self._window_offsets_m
+            if offsets is None:   # speed profile: spaced by the measured speed, as the scheduled controller
+                v = float(src[S.SPEED])
+                offsets = np.arange(self._window_n) * ((v if v > 0.0 else 0.0) * physics.plant.control_timestep_s)
+            out[j:] = np.interp(float(src[S.S]) + offsets, self._road_s, self._road_curvature)
+        return out
+
+    def get_observation(self, physics: Physics):
+        flat = self.observation_vector(physics)   # one fresh array per step, (1,) views into it
+        self.last_observation = flat
+        if self._plain:
+            return collections.OrderedDict(zip(OBS_KEYS, flat[:, None]))
+        return collections.OrderedDict(zip(self._keys, (flat[a:b] for a, b in self._slices)))
 
     def get_reward(self, physics: Physics) -> float:
-        if physics.termination_reason is not None and physics.termination_reason.startswith("diverged"):
+        reason = physics.termination_reason
+        if reason is not None and reason.startswith("diverged"):
             return 0.0
-        r = reward(physics.lateral_error(), physics.heading_error())
+        v = physics._vals
+        ey = v[S.E_Y] / _REWARD_E_Y_M          # reward(e_y, e_psi), inline
+        ep = v[S.E_PSI] / _REWARD_E_PSI_RAD
+        r = math.exp(-_LN10 * (ey * ey + ep * ep))
         if self.longitudinal_control:
-            dv = (physics.speed() - physics.speed_set()) / _REWARD_SPEED_MPS
+            dv = (v[S.SPEED] - physics.speed_set()) / _REWARD_SPEED_MPS
             r *= math.exp(-_LN10 * dv * dv)
         return r
 
     def get_termination(self, physics: Physics):
-        reason = physics.termination_reason
-        if reason is not None:
+        if physics.termination_reason is not None:
             return 0.0
-        if abs(physics.lateral_error()) > self._lane_limit_m:
+        v = physics._vals
+        e_y = v[S.E_Y]
+        if abs(e_y) > self._lane_limit_m:
             physics.termination_reason = "left_lane"
             return 0.0
-        if self.longitudinal_control and physics.speed() < _MIN_SPEED_MPS:
+        if self.longitudinal_control and v[S.SPEED] < _MIN_SPEED_MPS:
             physics.termination_reason = "stopped"
             return 0.0
         if physics.plant.road_done:
             physics.termination_reason = "end_of_road"
             return 1.0
         return None
+
+
+def _load_sensor_profile(sensors):
+    """The task's ``sensors`` option as a :class:`neurodob.sensing.SensorConfig` (read once)."""
+    from pathlib import Path
+
+    from neurodob.sensing import SensorConfig, load_sensors
+
+    if not isinstance(sensors, (str, Path, SensorConfig)):
+        raise InputError(f"sensors must be a profile name (ideal, production, degraded), a YAML path or a "
+                         f"SensorConfig, got {type(sensors).__name__} {show_value(sensors)}")
+    return load_sensors(sensors)
 
 
 # keyword arguments the task factories pass on to LaneKeeping through **task_kwargs (tasks.load checks them)
