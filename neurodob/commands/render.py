@@ -1,14 +1,20 @@
-"""``neurodob render``: the same road driven by 2-3 controllers, rendered headless to one MP4.
+"""``neurodob render``: the same road driven by 1-3 controllers, rendered headless to one MP4.
 
-Each controller runs on its own copy of the plant with the same seed (lean runner, no rendering in
-the loop); the logged poses are then rendered offscreen (EGL unless ``MUJOCO_GL`` says otherwise)
-either side by side (``--layout side``: one tile per controller, the video is N tiles wide) or as
-ghost cars in one view (``--layout ghost``: the first controller's car opaque and followed by the
-camera, the others translucent). Every tile or car is labelled with its controller and live e_y.
+The rendering backend is checked first (:func:`neurodob.gl.check_backend`: a tiny GL context draws one
+frame): without a working one the command fails in one line naming the fix, in about a second,
+before anything is simulated or written. Each controller then runs on its own copy of the plant
+with the same seed (lean runner, no rendering in the loop); the logged poses are rendered offscreen
+(EGL where ``MUJOCO_GL`` is unset and no display is present, else as ``MUJOCO_GL`` says) either side
+by side (``--layout side``: one tile per controller, the video is N tiles wide) or as ghost cars in
+one view (``--layout ghost``: the first controller's car opaque and followed by the camera, the
+others translucent). Every tile or car is labelled with its controller and live e_y; by default the
+lane centreline, every car's driven trail (in its label colour) and an inset chart of each car's e_y
+against time are drawn (``--overlays``). ``--camera top-zoom`` looks straight down on the followed
+car, heading up, ``--view-width`` metres of ground across the tile (8 m: 5 cm of e_y is 4 px at 640 px).
 """
 from __future__ import annotations
 
-HELP = "render 2-3 controllers on the same road to an MP4 (side by side or as ghost cars), headless"
+HELP = "render 1-3 controllers on the same road to an MP4 (side by side or as ghost cars), headless"
 
 
 def configure(parser) -> None:
@@ -18,8 +24,15 @@ def configure(parser) -> None:
                         help="comma-separated controller names (lqr, lqr-ff, dob, dob-known-curvature, lqr-ff-dob, preview, preview-dob, driver, neurodob) or plug-ins FILE.py:Class")
     parser.add_argument("--out", required=True, metavar="FILE.mp4", help="output video (written atomically)")
     parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated and shown time [s] (default 20)")
-    parser.add_argument("--camera", choices=("chase", "top", "rear", "side"), default="chase",
-                        help="camera: chase (rides with the car), top, rear or side (level horizon: shows bank and grade); default chase")
+    parser.add_argument("--camera", choices=("chase", "top", "top-zoom", "rear", "side"), default="chase",
+                        help="camera: chase (rides with the car), top, top-zoom (straight down on the car, heading up, "
+                             "--view-width across), rear or side (level horizon: shows bank and grade); default chase")
+    parser.add_argument("--view-width", type=float, default=8.0, metavar="M",
+                        help="ground shown across a tile by --camera top-zoom [m] (default 8)")
+    parser.add_argument("--overlays", default="centreline,trails,chart", metavar="LIST",
+                        help="comma-separated: centreline (lane centre on the road), trails (each car's driven path, "
+                             "its colour), chart (e_y of every car against time, inset); or none "
+                             "(default centreline,trails,chart)")
     parser.add_argument("--layout", choices=("side", "ghost"), default="side", help="tiles or ghost cars (default side)")
     parser.add_argument("--plant", default="default", metavar="P", help="plant profile or YAML file (default: default)")
     parser.add_argument("--driver", default=None, metavar="D", help="driver profile, YAML file or plug-in FILE.py:Class for the 'driver' controller (default D0)")
@@ -45,10 +58,14 @@ def run(args) -> int:
     check_range("--fps", args.fps, 1.0, 120.0)
     check_range("--width", args.width, 16, 3840)
     check_range("--height", args.height, 16, 2160)
+    check_range("--view-width", args.view_width, 0.5, 500.0)
     from neurodob.io import check_output
 
     check_output(args.out, inputs=[args.road, args.plant, args.driver, args.model, args.sensors], what="--out",
                  suffix=".mp4")
+    from neurodob import gl
+
+    gl.check_backend()  # one line with the fix, before MuJoCo's rendering is needed (or MuJoCo is imported)
 
     from neurodob.vehicle.plant_config import load_plant
     from neurodob.road.geometry import load_road
@@ -58,14 +75,18 @@ def run(args) -> int:
     from neurodob.sensing import load_sensors
 
     sensors = None if args.sensors is None else load_sensors(args.sensors)
-    from neurodob.sim import render  # sets MUJOCO_GL=egl unless set, before any rendering import
+    from neurodob.sim import render
+
+    overlays = render.check_overlays(args.overlays)
     from neurodob.controllers import make_controller
     from neurodob.vehicle.plant import Plant
     from neurodob.sim.rollout import rollout, trajectory_metrics
 
     plant = Plant(cfg, road)
     trajs, labels = [], []
-    ctrls = [make_controller(name, plant=cfg, driver=args.driver, model=args.model) for name in names]  # all names checked first
+    # all names checked first; the driver and the checkpoint go only to the controllers that take them
+    ctrls = [make_controller(name, plant=cfg, driver=args.driver if name == "driver" else None,
+                             model=args.model if name == "neurodob" else None) for name in names]
     for name, ctrl in zip(names, ctrls):
         tr = rollout(ctrl, plant=plant, duration_s=args.duration, seed=args.seed, sensors=sensors)
         m = trajectory_metrics(tr)
@@ -74,7 +95,8 @@ def run(args) -> int:
         trajs.append(tr)
         labels.append(name if sensors is None else f"{name} ({sensors.name} sensors)")
     out = render.render_comparison(trajs, labels, cfg, road, args.out, camera=args.camera, width=args.width,
-                                   height=args.height, fps=args.fps, layout=args.layout, duration_s=args.duration)
+                                   height=args.height, fps=args.fps, layout=args.layout, duration_s=args.duration,
+                                   overlays=overlays, top_zoom_width_m=args.view_width)
     print(f"wrote {out['path']}: {out['frames']} frames {out['width']}x{out['height']} at {args.fps:g} fps "
           f"({out['render_fps']:.0f} views/s rendering, {out['wall_s']:.1f} s total)")
     return 0
