@@ -93,7 +93,9 @@ def _escape_unencodable_output() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    from neurodob.gl import choose_backend
+
+    choose_backend()  # MUJOCO_GL=egl only when it is unset and no display is present: never forced
     _escape_unencodable_output()
     from neurodob.errors import QUIET_MUJOCO_ENV, NeurodobError, one_line
 
