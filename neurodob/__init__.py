@@ -1,30 +1,28 @@
 """neurodob: a MuJoCo testbed for vehicle lateral control and the NeuroDOB reference implementation.
 
-The public API, flat (every name loads its module on first use, so ``import neurodob`` stays cheap)::
+The public API is flat: every name below loads its module on first use, so `import neurodob` stays cheap
+(it imports neither numpy nor MuJoCo).
 
-    import neurodob
-    cfg, road = neurodob.load_plant("default"), neurodob.load_road("map1")
-    traj = neurodob.rollout(neurodob.make_controller("lqr-ff", plant=cfg), road=road, plant=cfg)
-    print(neurodob.trajectory_metrics(traj)["rmse_e_y_m"])      # [m]
+* Car and road: `PlantConfig` (the car's parameters, a frozen dataclass) and `load_plant` (a profile name
+  such as `"default"`, or a YAML file); `Plant` (the MuJoCo car on a road); `Road` and `load_road` (a
+  built-in name such as `"map1"`, or a road YAML file).
+* Controllers and drivers: `Controller` (`reset(road, seed)`, `step(obs) -> road-wheel angle [rad]`, with
+  `obs` in the `neurodob.signals` layout) and `Driver` (a controller that a learner imitates: also
+  `quiet()` and optionally `sync(applied_steer_rad)`), the base classes of plug-ins; `make_controller`
+  (a built-in name, or a plug-in `FILE.py:Class` / `package.module:Class`); `load_driver` (a profile
+  `"D0"` ... `"D9"`, a YAML file or a plug-in) and `make_driver` (that specification built for a plant).
+* Runs: `rollout` (the lean closed-loop runner, no dm_control in the loop) returns a `Trajectory`;
+  `trajectory_metrics` gives its e_y, e_psi and steering metrics; `evaluate` is what `neurodob evaluate`
+  runs (names or files in, the metrics dict out); `load_sensors` reads a sensor profile for
+  `rollout(..., sensors=...)`.
+* Tasks: `neurodob.tasks`, the dm_control suite (`neurodob.tasks.load("lane_keeping", "map2")`).
 
-Car and road
-    :class:`PlantConfig` (the car's parameters, a frozen dataclass) and :func:`load_plant` (a profile name
-    such as ``"default"`` or a YAML file); :class:`Plant` (the MuJoCo car on a road); :class:`Road` and
-    :func:`load_road` (a built-in name such as ``"map1"`` or a road YAML file).
-Controllers and drivers
-    :class:`Controller` (``reset(road, seed)``, ``step(obs) -> road-wheel angle [rad]``; ``obs`` in the
-    :mod:`neurodob.signals` layout) and :class:`Driver` (a controller that a learner imitates: also
-    ``quiet()`` and optionally ``sync(applied_steer_rad)``), the base classes of plug-ins;
-    :func:`make_controller` (a built-in name, or a plug-in ``FILE.py:Class`` / ``package.module:Class``);
-    :func:`load_driver` (a profile ``"D0"`` ... ``"D9"``, a YAML file or a plug-in) and :func:`make_driver`
-    (that specification built for a plant).
-Runs
-    :func:`rollout` (the lean closed-loop runner, no dm_control in the loop) returns a :class:`Trajectory`;
-    :func:`trajectory_metrics` its e_y, e_psi and steering metrics; :func:`evaluate` is what
-    ``neurodob evaluate`` runs (names or files in, the metrics dict out); :func:`load_sensors` a sensor
-    profile for ``rollout(..., sensors=...)``.
-Tasks
-    :mod:`neurodob.tasks`: the dm_control suite (``neurodob.tasks.load("lane_keeping", "map2")``).
+Examples
+--------
+>>> import neurodob
+>>> cfg, road = neurodob.load_plant("default"), neurodob.load_road("map1")
+>>> traj = neurodob.rollout(neurodob.make_controller("lqr-ff", plant=cfg), road=road, plant=cfg)
+>>> rmse_m = neurodob.trajectory_metrics(traj)["rmse_e_y_m"]
 """
 
 __version__ = "0.2.0"
