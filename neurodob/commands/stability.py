@@ -5,8 +5,13 @@ ultimate bound eta(eps1, eps2). It treats the compensation as a bounded disturba
 every clamped model. Beside it, the local linear loop with the network's Jacobian and the plant's
 actuator delay and lag (:mod:`neurodob.learning.safeguard`): ``local_spectral_radius_max`` and the
 fraction of states with radius >= 1, over the training states stored in the checkpoint and along a
-closed-loop run of LQR+NeuroDOB on the road. Exit code 1 when Theorem 1's loop is not Schur or any
-checked state has a local radius >= 1.
+closed-loop run of LQR+NeuroDOB on the road, and with ``--driver D`` (a profile, a YAML file or a
+plug-in ``FILE.py:Class``) over the states of that driver's own drive of the road: the states a model
+trained on that driver is asked about. Exit code 1 when Theorem 1's loop is not Schur or any checked
+state has a local radius >= 1.
+
+The plant is ``--plant``, else the one the model's training data were collected on (a recorded plant
+that does not load is an error naming the checkpoint, never a silent fallback), else ``default``.
 """
 from __future__ import annotations
 
@@ -22,6 +27,9 @@ def configure(parser) -> None:
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="closed-loop run for the local check [s] (default: the whole road)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the closed-loop run")
+    parser.add_argument("--driver", default=None, metavar="D",
+                        help="also check the states of this driver's drive of the road: profile (D0 ... D9), YAML "
+                             "file or plug-in FILE.py:Class (same duration and seed)")
     parser.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -51,7 +59,10 @@ def format_local(r: dict) -> str:
     loop = r["loop"]
     lines = [f"local linear loop (network Jacobian, actuator delay {loop['delay_s']:.3g} s = {loop['delay_steps']} "
              f"periods, lag {loop['lag_s']:.3g} s):"]
-    for key, what in (("training", "training states"), ("closed_loop", f"closed-loop run of {r['road']}")):
+    parts = [("training", "training states"), ("closed_loop", f"closed-loop run of {r['road']}")]
+    if r.get("driver") is not None:
+        parts.append(("driver", f"drive of {r['driver_name']} on {r['road']}"))
+    for key, what in parts:
         t = r[key]
         if t is None or not t.get("n_states"):
             lines.append(f"  {what}: not available" + (" (the checkpoint stores none; retrain to add them)"
@@ -79,6 +90,11 @@ def run(args) -> int:
         check_range("--epsilon1", args.epsilon1, 0.0, EPSILON1_MAX_RAD, lo_open=True)
     road = load_road(args.road)   # the YAML files before torch and the simulator are imported
     given_plant = None if args.plant is None else load_plant(args.plant)
+    drv_spec = None
+    if args.driver is not None:
+        from neurodob.controllers.driver import load_driver
+
+        drv_spec = load_driver(args.driver)
     from neurodob.controllers.lqr import design_lqr
     from neurodob.controllers.neurodob import NeuroDOBController
     from neurodob.learning.runtime import FoldedMLP
@@ -91,7 +107,7 @@ def run(args) -> int:
     from neurodob.vehicle.plant import Plant
 
     ckpt = load_checkpoint(args.model)
-    plant_cfg = data_plant(ckpt) if given_plant is None else given_plant
+    plant_cfg = data_plant(ckpt, source=args.model) if given_plant is None else given_plant
     model = BicycleModel.from_plant(plant_cfg)
     K = design_lqr(model)
     eps1 = float(ckpt["epsilon1_rad"] if args.epsilon1 is None else args.epsilon1)
@@ -107,13 +123,40 @@ def run(args) -> int:
         states = states.numpy() if hasattr(states, "numpy") else states
         training = radius_summary(local_radii(net, states, loop, eps1))
     ctl = NeuroDOBController(net, loop.K, eps1, ts_s=model.ts_s)
-    run_rep = local_stability_along_run(ctl, Plant(plant_cfg, road=road), args.duration, args.seed, loop=loop)
+    plant = Plant(plant_cfg, road=road)
+    run_rep = local_stability_along_run(ctl, plant, args.duration, args.seed, loop=loop)
     run_rep.pop("radius_series")
     local = {"loop": loop.describe(), "training": training, "closed_loop": run_rep, "road": road.name}
+    parts = [("training", training), ("closed_loop", run_rep)]
+    if drv_spec is not None:
+        local["driver"] = _driver_states(drv_spec, plant, net, ctl, loop, eps1, args.duration, args.seed)
+        local["driver_name"] = str(args.driver)
+        parts.append(("driver", local["driver"]))
     rep["local"] = local
-    for key, part in (("training", training), ("closed_loop", run_rep)):
+    for key, part in parts:
         rep[f"local_spectral_radius_max_{key}"] = None if part is None else part["local_spectral_radius_max"]
         rep[f"fraction_radius_at_least_1_{key}"] = None if part is None else part["fraction_radius_at_least_1"]
     print(json_text(rep, indent=2) if args.json else format_report(rep) + "\n" + format_local(local))
-    flagged = any(p and p.get("fraction_radius_at_least_1") for p in (training, run_rep))
+    flagged = any(p and p.get("fraction_radius_at_least_1") for _, p in parts)
     return 0 if rep["schur"] and not flagged else 1
+
+
+def _driver_states(spec, plant, net, ctl, loop, eps1: float, duration_s, seed: int) -> dict:
+    """:func:`~neurodob.learning.safeguard.radius_summary` over the states of driver ``spec``'s own drive of
+    ``plant``'s road (the LQR in shadow, as when data are collected), plus its ``termination``."""
+    from neurodob.controllers.driver import make_driver
+    from neurodob.controllers.lqr import LQRController
+    from neurodob.learning.features import feature_matrix
+    from neurodob.learning.safeguard import local_radii, radius_summary
+    from neurodob.sim.collect import trajectory_columns
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.bicycle import BicycleModel
+
+    drv = make_driver(spec, plant.cfg)
+    traj = rollout(drv, plant=plant, duration_s=duration_s, seed=seed,
+                   shadow={"lqr": LQRController(BicycleModel.from_plant(plant.cfg))}, record_qpos=False)
+    cols = trajectory_columns(traj, traj.shadow_steer_rad["lqr"], traj.steer_cmd_rad)
+    S = feature_matrix(cols, ctl.features, dt_s=plant.control_timestep_s)
+    out = radius_summary(local_radii(net, S, loop, eps1))
+    out["termination"] = traj.info["termination"]
+    return out
