@@ -182,7 +182,7 @@ def test_mismatch_fields_keep_old_run_ids_and_change_only_the_plant():
     import hashlib
 
     spec = sw.expand(tiny(roads=["map2"], controllers=["lqr"], duration_s=6.0))[0]
-    old = {k: v for k, v in dataclasses.asdict(spec).items() if k not in ("plant_overrides_json", "design_speed_kmh")}
+    old = {k: v for k, v in dataclasses.asdict(spec).items() if k not in ("plant_overrides_json", "design_speed_kmh", "sensors")}
     old_id = hashlib.sha256(json.dumps(old, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
     assert spec.run_id == old_id                                   # results of older sweeps stay done
     heavy = dataclasses.replace(spec, plant_overrides_json=json.dumps({"vehicle.mass_scale": 1.2}))

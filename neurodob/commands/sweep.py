@@ -1,7 +1,7 @@
 """``neurodob sweep CONFIG.yaml``: the cross product of a sweep config, resumable, serial/process/Ray."""
 from __future__ import annotations
 
-HELP = "run a resumable sweep (roads x drivers x controllers x speeds x frictions x plants x seeds)"
+HELP = "run a resumable sweep (roads x drivers x controllers x speeds x frictions x plants x seeds x sensors)"
 
 
 def configure(parser) -> None:
@@ -14,6 +14,10 @@ def configure(parser) -> None:
                         help="Ray cluster address (e.g. ray://head:10001 or auto); default: start a local Ray")
     parser.add_argument("--out", default=None,
                         help="sweep folder for results.jsonl and the summary (default: out/sweeps/<config name>)")
+    parser.add_argument("--sensors", default=None, metavar="NAME|FILE",
+                        help="sensor profile every run's controllers read through: ideal, production, degraded or a "
+                             "YAML file; replaces the config's sensors axis (default: the config's, else none, the "
+                             "true state)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -31,6 +35,13 @@ def run(args) -> int:
     if args.workers is not None:
         check_range("--workers", args.workers, 1, 4096)
     cfg = load_sweep_config(args.config)
+    if args.sensors is not None:
+        import dataclasses
+
+        from neurodob.sensing.config import load_sensors
+
+        load_sensors(args.sensors)   # a bad profile names its own file, not the sweep config
+        cfg = dataclasses.replace(cfg, sensors=(args.sensors,))
     out = Path(args.out) if args.out else Path("out") / "sweeps" / cfg.name
     try:
         stats = run_sweep(cfg, out, executor=args.executor, workers=args.workers, address=args.address,

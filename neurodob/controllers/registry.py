@@ -56,8 +56,8 @@ def make_controller(name: str, plant=None, driver=None, model=None, **kwargs) ->
     Parameters
     ----------
     name : one of :func:`controller_names`, or a plug-in ``FILE.py:Class`` / ``package.module:Class`` (a
-        subclass of :class:`neurodob.Controller`, constructed as ``Class(plant_config)``; a plug-in file is
-        code and runs as such).
+        subclass of :class:`neurodob.Controller`, constructed as ``Class(plant_config, **kwargs)``: a sweep or
+        robustness entry's ``options`` are its keyword arguments; a plug-in file is code and runs as such).
     plant : the :class:`PlantConfig` the controller designs for (its nominal vehicle, speed, control
         period), or a profile name / YAML path resolved once here (None = ``default``).
     driver : a driver specification (:func:`~neurodob.controllers.driver.load_driver`), or a built-in
@@ -73,11 +73,11 @@ def make_controller(name: str, plant=None, driver=None, model=None, **kwargs) ->
     from neurodob.plugins import is_entry
 
     if is_entry(name):  # a user's own controller: FILE.py:Class or package.module:Class
-        if kwargs or model is not None:
-            raise ConfigError(f"controller {name!r}: a plug-in takes no options")
+        if model is not None:
+            raise ConfigError(f"controller {name!r}: a plug-in takes no --model (give its own parameters as options)")
         from neurodob.plugins import construct, load_class
 
-        return construct(load_class(name, Controller), name, None, _plant_config(plant))
+        return construct(load_class(name, Controller), name, None, _plant_config(plant), **kwargs)
     if name not in _NAMES:
         raise ConfigError(f"unknown controller {name!r}; available: {', '.join(_NAMES)} "
                           f"(or a plug-in FILE.py:Class / package.module:Class)")

@@ -14,8 +14,8 @@ from neurodob.errors import ConfigError, NeurodobError, show_value
 EXECUTORS = ("serial", "process", "ray")
 RESULTS_FILE = "results.jsonl"
 SUMMARY_METRICS = ("rmse_e_y_m", "max_abs_e_y_m", "rmse_e_psi_rad", "rmse_steer_rad", "rms_steer_rate_radps",
-                   "rmse_steer_vs_driver_rad")
-GROUP_KEYS = ("controller", "road", "driver", "plant", "speed_kmh", "friction", "seed")
+                   "rmse_steer_vs_driver_rad", "rmse_estimate_e_y_m", "lane_lost_fraction")
+GROUP_KEYS = ("controller", "road", "driver", "plant", "speed_kmh", "friction", "seed", "sensors")
 _TIMING_KEYS = ("realtime_factor",)
 MAX_NAME_CHARS = 100  # a sweep name becomes a folder name  # non-deterministic metrics moved from "metrics" to "timing"
 
@@ -26,7 +26,9 @@ class ExecutorUnavailable(NeurodobError):
 
 @dataclass(frozen=True)
 class ControllerEntry(Checked):
-    """One controller of the sweep: a :func:`neurodob.controllers.make_controller` name, an optional
+    """One controller of the sweep: a :func:`neurodob.controllers.make_controller` name (or a plug-in
+    ``FILE.py:Class`` / ``package.module:Class``, a :class:`neurodob.Controller`; in a sweep file a relative
+    ``FILE.py`` is taken from the file's folder), an optional
     NeuroDOB checkpoint ``model``, ``options`` passed on (``weights``, ``dob``, ``epsilon1_rad``) and a
     ``label`` for tables (default: the name, or ``name:<model stem>``)."""
 
@@ -39,7 +41,14 @@ class ControllerEntry(Checked):
         if self.options is not None and not isinstance(self.options, dict):
             raise ConfigError(f"expected a mapping, got {type(self.options).__name__}", field="options")
         if self.label is None:
-            object.__setattr__(self, "label", self.name if self.model is None else f"{self.name}:{Path(self.model).stem}")
+            from neurodob.plugins import is_entry
+
+            if is_entry(self.name) and self.model is None:   # a plug-in: its file's name and class, not its folder
+                where, _, cls = self.name.rpartition(":")
+                label = f"{Path(where).name}:{cls}" if where.endswith(".py") else self.name
+            else:
+                label = self.name if self.model is None else f"{self.name}:{Path(self.model).stem}"
+            object.__setattr__(self, "label", label)
 
 
 @dataclass(frozen=True)
@@ -49,7 +58,11 @@ class SweepConfig(Checked):
     ``duration_s`` is simulated time per run [s] (None: the whole road); ``frictions`` are road surface
     mu values (None: the road's own); ``drivers`` go to controllers that need one (``driver``) and, with
     ``shadow_driver``, ride along in shadow so ``rmse_steer_vs_driver_rad`` compares steering with
-    them; an empty ``drivers`` list means no driver axis. ``group_by`` picks the summary's groups.
+    them; an empty ``drivers`` list means no driver axis (a driver is a profile name, a YAML file or a
+    plug-in ``FILE.py:Class``). ``sensors`` is an axis of sensor profiles (``ideal``, ``production``,
+    ``degraded`` or a YAML file; ``null``: the controllers read the true state) the controllers read
+    through. ``group_by`` picks the summary's groups (``sensors`` is added when that axis has more than
+    one value and the groups do not name it).
     """
 
     roads: tuple[str, ...]
@@ -60,15 +73,16 @@ class SweepConfig(Checked):
     frictions: tuple[float | None, ...] = bounded((None,), 0.05, 1.5)
     plants: tuple[str, ...] = ("default",)
     seeds: tuple[int, ...] = bounded((0,), 0, 2**63 - 1)
+    sensors: tuple[str | None, ...] = (None,)
     duration_s: float | None = bounded(None, 0.0, 36000.0, lo_open=True)
     shadow_driver: bool = True
     group_by: tuple[str, ...] = ("controller", "road")
 
     def _check(self):
-        for key in ("roads", "controllers", "speeds_kmh", "frictions", "plants", "seeds"):
+        for key in ("roads", "controllers", "speeds_kmh", "frictions", "plants", "seeds", "sensors"):
             if len(getattr(self, key)) == 0:
                 raise ConfigError("empty list; give at least one value", field=key)
-        for key in ("roads", "drivers", "plants", "speeds_kmh", "frictions", "seeds"):
+        for key in ("roads", "drivers", "plants", "speeds_kmh", "frictions", "seeds", "sensors"):
             vals = getattr(self, key)
             if len(set(vals)) != len(vals):
                 raise ConfigError(f"duplicate values {show_value(list(vals))}", field=key)
@@ -82,11 +96,13 @@ class SweepConfig(Checked):
         for i, g in enumerate(self.group_by):
             if g not in GROUP_KEYS:
                 raise ConfigError(f"; allowed one of {', '.join(GROUP_KEYS)}", field=f"group_by[{i}]", value=g)
+        if len(self.sensors) > 1 and "sensors" not in self.group_by:  # never pool runs of different sensing
+            object.__setattr__(self, "group_by", tuple(self.group_by) + ("sensors",))
 
     @property
     def n_runs(self) -> int:
         return (len(self.roads) * max(len(self.drivers), 1) * len(self.controllers) * len(self.speeds_kmh)
-                * len(self.frictions) * len(self.plants) * len(self.seeds))
+                * len(self.frictions) * len(self.plants) * len(self.seeds) * len(self.sensors))
 
 
 def _plain_folder_name(name: str) -> bool:
@@ -104,7 +120,7 @@ def sweep_config_from_dict(data: Any, source: str = "sweep config", base_dir: st
     ctrls = data.get("controllers")
     if isinstance(ctrls, (list, tuple)):
         data["controllers"] = [{"name": c} if isinstance(c, str) else c for c in ctrls]
-    for key in ("roads", "drivers", "plants", "speeds_kmh", "frictions", "seeds"):
+    for key in ("roads", "drivers", "plants", "speeds_kmh", "frictions", "seeds", "sensors"):
         if key in data and not isinstance(data[key], (list, tuple)):
             data[key] = [data[key]]  # a single value is a list of one
     try:
@@ -121,6 +137,14 @@ def _looks_like_path(s: str) -> bool:
 
 
 def _abs(s: str, base: Path) -> str:
+    from neurodob.plugins import is_entry
+
+    if is_entry(s) and not s.endswith((".yaml", ".yml")):  # a plug-in: its FILE.py from the config's folder
+        where, _, cls = s.rpartition(":")
+        if not where.endswith(".py"):
+            return s
+        p = Path(where).expanduser()
+        return f"{p if p.is_absolute() else (base / p).resolve()}:{cls}"
     if not _looks_like_path(s):
         return s
     p = Path(s).expanduser()
@@ -128,10 +152,15 @@ def _abs(s: str, base: Path) -> str:
 
 
 def _resolve_paths(cfg: SweepConfig, base: Path) -> SweepConfig:
-    ctrls = tuple(dataclasses.replace(c, model=_abs(c.model, base) if c.model else None) for c in cfg.controllers)
+    from neurodob.plugins import is_entry
+
+    ctrls = tuple(dataclasses.replace(c, model=_abs(c.model, base) if c.model else None,
+                                      name=_abs(c.name, base) if is_entry(c.name) else c.name)
+                  for c in cfg.controllers)
     return dataclasses.replace(cfg, controllers=ctrls, roads=tuple(_abs(r, base) for r in cfg.roads),
                                drivers=tuple(_abs(d, base) for d in cfg.drivers),
-                               plants=tuple(_abs(p, base) for p in cfg.plants))
+                               plants=tuple(_abs(p, base) for p in cfg.plants),
+                               sensors=tuple(None if x is None else _abs(x, base) for x in cfg.sensors))
 
 
 def load_sweep_config(path: str | os.PathLike) -> SweepConfig:

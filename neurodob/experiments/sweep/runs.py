@@ -40,6 +40,7 @@ class RunSpec:
     # a controller scheduled on speed)
     plant_overrides_json: str = "{}"
     design_speed_kmh: float | None = None
+    sensors: str | None = None  # sensor profile name or file the controllers read through (None: the truth)
 
     @property
     def run_id(self) -> str:
@@ -55,7 +56,8 @@ class RunSpec:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-_LATER_FIELDS = tuple(f for f in dataclasses.fields(RunSpec) if f.name in ("plant_overrides_json", "design_speed_kmh"))
+_LATER_FIELDS = tuple(f for f in dataclasses.fields(RunSpec) if f.name in ("plant_overrides_json", "design_speed_kmh",
+                                                                                  "sensors"))
 
 
 _DIGESTS: dict = {}  # (path, mtime, size) -> sha256, per process
@@ -68,19 +70,64 @@ def _file_digest(path: Path) -> str:
     return _DIGESTS[key]
 
 
-def _input_digest(road: str, plant: str, driver: str | None, model: str | None) -> str:
-    """SHA-256 over the contents of the files a run reads (built-in profiles included)."""
+def plugin_file(entry: str, base_dir=None) -> Path | None:
+    """The Python file behind plug-in ``entry`` (``FILE.py:Class`` relative to ``base_dir`` or the working
+    directory, or ``package.module:Class`` found on the Python path), or None when it has none."""
+    where = entry.rpartition(":")[0]
+    if where.endswith(".py"):
+        p = Path(where)
+        return p if p.is_absolute() or base_dir is None else Path(base_dir) / p
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(where)
+    except (ImportError, ValueError):
+        return None
+    origin = getattr(spec, "origin", None) if spec is not None else None
+    return Path(origin) if origin and origin.endswith(".py") else None
+
+
+def _driver_files(driver: str) -> list:
+    """The files a driver specification reads: its YAML (and the plug-in file a ``model: plugin`` YAML names),
+    or a plug-in entry's file."""
     from neurodob.config import resolve_named_file
-    from neurodob.controllers.driver import DRIVER_DIR
+    from neurodob.controllers.driver import DRIVER_DIR, PluginDriverConfig, load_driver
+    from neurodob.plugins import is_entry
+
+    if is_entry(driver) and not driver.endswith((".yaml", ".yml")):
+        return [f for f in (plugin_file(driver),) if f is not None]
+    files = [resolve_named_file(driver, DRIVER_DIR, "driver")]
+    spec = load_driver(driver)
+    if isinstance(spec, PluginDriverConfig):
+        f = plugin_file(spec.entry, spec.base_dir or None)
+        if f is not None:
+            files.append(f)
+    return files
+
+
+def _input_digest(road: str, plant: str, driver: str | None, model: str | None, controller: str | None = None,
+                  sensors: str | None = None) -> str:
+    """SHA-256 over the contents of the files a run reads (built-in profiles included; a plug-in controller's
+    or driver's Python file too, so editing it gives new run ids)."""
+    from neurodob.config import resolve_named_file
+    from neurodob.plugins import is_entry
     from neurodob.vehicle.plant_config import PLANT_DIR
     from neurodob.road.geometry import ROAD_DIR
 
     h = hashlib.sha256()
     parts = [("road", resolve_named_file(road, ROAD_DIR, "road")), ("plant", resolve_named_file(plant, PLANT_DIR, "plant"))]
     if driver is not None:
-        parts.append(("driver", resolve_named_file(driver, DRIVER_DIR, "driver")))
+        parts += [("driver", f) for f in _driver_files(driver)]
     if model is not None:
         parts.append(("model", Path(model)))
+    if controller is not None and is_entry(controller):
+        f = plugin_file(controller)
+        if f is not None:
+            parts.append(("controller", f))
+    if sensors is not None:
+        from neurodob.sensing.config import SENSOR_DIR
+
+        parts.append(("sensors", resolve_named_file(sensors, SENSOR_DIR, "sensor profile")))
     for name, path in parts:
         h.update(f"{name}:{_file_digest(Path(path))};".encode())
     return h.hexdigest()
@@ -92,22 +139,25 @@ def expand(cfg: SweepConfig) -> list[RunSpec]:
     out = []
     drivers = cfg.drivers or (None,)
     digests: dict = {}
-    for road, driver, ctrl, v, mu, plant, seed in itertools.product(
-            cfg.roads, drivers, cfg.controllers, cfg.speeds_kmh, cfg.frictions, cfg.plants, cfg.seeds):
+    for road, driver, ctrl, v, mu, plant, seed, sens in itertools.product(
+            cfg.roads, drivers, cfg.controllers, cfg.speeds_kmh, cfg.frictions, cfg.plants, cfg.seeds, cfg.sensors):
         out.append(RunSpec(road=road, controller=ctrl.label, controller_name=ctrl.name, model=ctrl.model,
                            options_json=json.dumps(ctrl.options or {}, sort_keys=True),
                            driver=driver, shadow_driver=bool(cfg.shadow_driver and driver is not None),
                            speed_kmh=float(v), friction=None if mu is None else float(mu), plant=plant,
-                           seed=int(seed), duration_s=cfg.duration_s,
-                           inputs_sha256=digests.setdefault((road, plant, driver, ctrl.model),
-                                                            _input_digest(road, plant, driver, ctrl.model))))
+                           seed=int(seed), duration_s=cfg.duration_s, sensors=sens,
+                           inputs_sha256=digests.setdefault(
+                               (road, plant, driver, ctrl.model, ctrl.name, sens),
+                               _input_digest(road, plant, driver, ctrl.model, ctrl.name, sens))))
     return out
 
 
 def validate(cfg: SweepConfig) -> None:
-    """Resolve every road, driver, plant, controller and model once; raise :class:`ConfigError` naming the
-    first that does not, before any run starts."""
+    """Resolve every road, driver, plant, sensor profile, controller (plug-ins included) and model once; raise
+    :class:`ConfigError` naming the first that does not, before any run starts."""
     from neurodob.controllers import controller_names, load_driver, make_controller
+    from neurodob.plugins import is_entry
+    from neurodob.sensing.config import load_sensors
     from neurodob.vehicle.plant_config import load_plant
     from neurodob.road.geometry import load_road
 
@@ -116,11 +166,19 @@ def validate(cfg: SweepConfig) -> None:
             load_road(r)
         except NeurodobError as exc:
             raise ConfigError(str(exc), field=f"roads[{i}]") from None
+    drivers = []
     for i, d in enumerate(cfg.drivers):
         try:
-            load_driver(d)
+            drivers.append(load_driver(d))
         except NeurodobError as exc:
             raise ConfigError(str(exc), field=f"drivers[{i}]") from None
+    for i, x in enumerate(cfg.sensors):
+        if x is None:
+            continue
+        try:
+            load_sensors(x)
+        except NeurodobError as exc:
+            raise ConfigError(str(exc), field=f"sensors[{i}]") from None
     plants = []
     for i, p in enumerate(cfg.plants):
         try:
@@ -135,13 +193,15 @@ def validate(cfg: SweepConfig) -> None:
     names = controller_names()
     for i, c in enumerate(cfg.controllers):
         where = f"controllers[{i}]"
-        if c.name not in names:
-            raise ConfigError(f"; allowed one of {', '.join(names)}", field=f"{where}.name", value=c.name)
+        if c.name not in names and not is_entry(c.name):
+            raise ConfigError(f"; allowed one of {', '.join(names)} or a plug-in FILE.py:Class / "
+                              "package.module:Class", field=f"{where}.name", value=c.name)
         if c.model is not None and not _is_file(c.model):
             raise ConfigError(f"{c.model}: no such file", field=f"{where}.model")
         try:
-            make_controller(c.name, plant=plants[0], driver=(cfg.drivers[0] if cfg.drivers else None),
-                            model=c.model, **(c.options or {}))
+            ctrl_drivers = drivers if c.name == "driver" and drivers else [None]  # each driver builds
+            for drv in ctrl_drivers:
+                make_controller(c.name, plant=plants[0], driver=drv, model=c.model, **(c.options or {}))
         except (NeurodobError, OSError, KeyError, RuntimeError) as exc:
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise ConfigError(msg, field=f"{where} ({c.label})") from None
@@ -163,6 +223,7 @@ def run_one(spec: RunSpec) -> dict:
         from neurodob.vehicle.plant_config import load_plant
         from neurodob.road.geometry import Road, load_road
         from neurodob.sim.rollout import rollout, trajectory_metrics
+        from neurodob.sensing.config import load_sensors
 
         # the spec's names resolved once, here; everything below takes the objects
         base = load_plant(spec.plant)
@@ -173,6 +234,7 @@ def run_one(spec: RunSpec) -> dict:
         if spec.friction is not None:
             road = Road(road.spec.with_friction(spec.friction, name=road.name))
         driver = None if spec.driver is None else load_driver(spec.driver)
+        sensors = None if spec.sensors is None else load_sensors(spec.sensors)
         plant = _plant_for(plant_cfg, road)
         ctrl = make_controller(spec.controller_name, plant=cfg, driver=driver, model=spec.model,
                                **json.loads(spec.options_json))
@@ -180,8 +242,12 @@ def run_one(spec: RunSpec) -> dict:
         if spec.shadow_driver and driver is not None and spec.controller_name != "driver":
             shadow["driver"] = make_controller("driver", plant=cfg, driver=driver)
         traj = rollout(ctrl, plant=plant, duration_s=spec.duration_s, seed=spec.seed, shadow=shadow,
-                       record_qpos=False)
+                       record_qpos=False, sensors=sensors)
         metrics = trajectory_metrics(traj)
+        if sensors is not None:
+            from neurodob.sensing import sensing_metrics
+
+            metrics.update(sensing_metrics(traj))
         metrics.update(lane_departures(traj.e_y_m, lane_limit_m(plant), plant.control_timestep_s))
         timing = {k: metrics.pop(k) for k in _TIMING_KEYS if k in metrics}
         timing["rollout_wall_s"] = traj.info.get("wall_time_s")

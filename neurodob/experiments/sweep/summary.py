@@ -46,8 +46,10 @@ def format_summary(summ: dict) -> str:
             v = row.get(c)
             if isinstance(v, dict):
                 cells.append(f"{v['mean']:.4g} ± {v['std']:.2g}")
+            elif v is None:
+                cells.append("none (true state)" if c == "sensors" else "")
             else:
-                cells.append("" if v is None else str(v))
+                cells.append(str(v))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
