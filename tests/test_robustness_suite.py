@@ -84,7 +84,7 @@ def test_suite_equals_episodes_driven_by_hand_through_tasks_load(tmp_path):
     pairs = select_tasks(["map2", "map2_normalised"])
     assert pairs == [("lane_keeping", "map2"), ("lane_keeping", "map2_normalised")]
     summ = run_suite([ControllerEntry("preview")], pairs, tmp_path, episodes=2, seed=3, time_limit_s=4.0,
-                     workers=1, progress=False)
+                     workers=1, progress=False, once_if_deterministic=False)
     assert summ["complete"]
     got = {(r["spec"]["task"], r["spec"]["episode"]): r["metrics"] for r in read_results(tmp_path / RESULTS_FILE)}
     for domain, task in pairs:
@@ -107,7 +107,7 @@ def test_suite_equals_episodes_driven_by_hand_through_tasks_load(tmp_path):
     rows = {(r["task"], r["controller"]): r for r in summ["rows"]}
     r = rows[("lane_keeping/map2_normalised", "preview")]
     assert r["return"]["mean"] == pytest.approx(np.mean([got[("map2_normalised", e)]["return"] for e in (0, 1)]))
-    assert (tmp_path / "suite.md").read_text().count("lane_keeping/map2") == 4
+    assert (tmp_path / "suite.md").read_text().count("lane_keeping/map2") == 8    # 2 tasks x 4 metric tables
 
 
 def test_suite_resumes_and_selects_by_tag(tmp_path):
@@ -127,9 +127,9 @@ def test_suite_resumes_and_selects_by_tag(tmp_path):
 
     with pytest.raises(Stop):
         run_suite([ControllerEntry("lqr")], pairs, tmp_path, episodes=2, time_limit_s=1.0, workers=1,
-                  progress=False, on_result=kill)
+                  progress=False, on_result=kill, once_if_deterministic=False)
     summ = run_suite([ControllerEntry("lqr")], pairs, tmp_path, episodes=2, time_limit_s=1.0, workers=1,
-                     progress=False)
+                     progress=False, once_if_deterministic=False)
     assert summ["stats"]["skipped"] == 1 and summ["stats"]["ran"] == 1 and summ["complete"]
 
 

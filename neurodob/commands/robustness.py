@@ -1,17 +1,25 @@
 """``neurodob robustness``: every controller against friction, speed, gusts, mass, tyre stiffness and delay."""
 from __future__ import annotations
 
-HELP = "robustness suite: controllers designed on the nominal model, one plant factor changed at a time (resumable)"
+HELP = ("robustness suite: controllers designed on the nominal model, one plant factor (or the sensor quality) "
+        "changed at a time (resumable)")
 
 
 def configure(parser) -> None:
     parser.add_argument("--controllers", default=None, metavar="A,B,...|FILE.yaml",
-                        help="comma-separated controller names (default: lqr,lqr-ff,dob,lqr-ff-dob,preview,preview-dob,neurodob), "
+                        help="comma-separated controller names or plug-ins FILE.py:Class / package.module:Class "
+                             "(default: lqr,lqr-ff,dob,lqr-ff-dob,preview,preview-dob,neurodob), "
                              "or a YAML file with a 'controllers' list in the sweep schema (name, label, options, "
                              "model), e.g. examples/robustness_dob_bandwidth.yaml")
     parser.add_argument("--factors", default=None, metavar="F,G,...",
                         help="only these factors (friction, speed, speed (scheduled), gusts, mass, rear stiffness, "
-                             "delay); the nominal point always runs")
+                             "delay, bank, crown, sensor quality); the nominal point always runs")
+    parser.add_argument("--driver", default=None, metavar="D",
+                        help="driver of --controllers driver: profile (D0 ... D9), YAML file or plug-in FILE.py:Class "
+                             "(default D0)")
+    parser.add_argument("--sensors", default=None, metavar="NAME|FILE",
+                        help="sensor profile the controllers read through in every condition but the sensor quality "
+                             "factor's: ideal, production, degraded or a YAML file (default: none, the true state)")
     parser.add_argument("--model", action="append", default=None, metavar="FILE",
                         help="NeuroDOB checkpoint, repeatable (one neurodob row each); default: the paper's "
                              "recipe (D0 on map1, 100 s) trained once into OUT/models")
@@ -67,6 +75,14 @@ def run(args) -> int:
     if args.workers is not None:
         check_range("--workers", args.workers, 1, 64)
     load_plant(args.plant)   # before the simulator's imports
+    if args.driver is not None:
+        from neurodob.controllers.driver import load_driver
+
+        load_driver(args.driver)   # a bad driver file or plug-in: one line naming it, before anything is written
+    if args.sensors is not None:
+        from neurodob.sensing.config import load_sensors
+
+        load_sensors(args.sensors)
     from neurodob.experiments.sweep.config import ControllerEntry, controllers_from_file
 
     out = Path(args.out)
@@ -78,12 +94,18 @@ def run(args) -> int:
     from neurodob.experiments.robustness import (DEFAULT_CONTROLLERS, RobustnessConfig, format_tables,
                                                  paper_recipe_model, run_robustness, select_conditions)
 
+    conditions = select_conditions(args.factors)   # before a default NeuroDOB is trained into OUT/models
+
     if file_entries is not None:
         check_output(out / "robustness.md", inputs=[args.controllers] + [c.model for c in file_entries if c.model],
                      what="--out")
         ctrls = list(file_entries)
+        if args.driver is not None and not any(c.name == "driver" for c in ctrls):
+            raise ConfigError("--driver applies only when the controllers include driver")
     else:
         entries = parse_controllers(args.controllers, args.model, DEFAULT_CONTROLLERS)
+        if args.driver is not None and not any(n == "driver" for n, _ in entries):
+            raise ConfigError("--driver applies only when --controllers includes driver")
         for _, m in entries:
             if m is not None and not Path(m).is_file():
                 raise ConfigError(f"--model {m}: no such file")
@@ -96,9 +118,8 @@ def run(args) -> int:
                 ctrls.append(ControllerEntry("neurodob", model=model, label="neurodob (paper recipe)"))
             else:
                 ctrls.append(ControllerEntry(name, model=model))
-    conditions = select_conditions(args.factors)
     cfg = RobustnessConfig(controllers=tuple(ctrls), plant=args.plant, duration_s=20.0 if args.quick else None,
-                           conditions=conditions)
+                           conditions=conditions, driver=args.driver, sensors=args.sensors)
     summ = run_robustness(cfg, out, workers=args.workers, progress=False if args.quiet else None)
     if args.json:
         print(json_text(summ, indent=2, sort_keys=True))

@@ -15,7 +15,12 @@ of the plant departs from that design point:
 * steering actuator delay 0, 40 and 80 ms (nominal 20 ms);
 * the road's cross slope (the same plan, a 3-D road, :mod:`neurodob.road.profiles`): ``bank``, map2
   superelevated by the highway design rule (the ``banked`` road), and ``crown``, map2 with a 2 %
-  crown (the lane falling 2 % to the right everywhere, ``map2_crown``).
+  crown (the lane falling 2 % to the right everywhere, ``map2_crown``);
+* sensor quality (:mod:`neurodob.sensing`): the controllers read through the ``ideal``, ``production``
+  (typical published lane-camera and IMU figures, a Kalman filter behind them) and ``degraded`` (night
+  or rain) sensor profiles, the plant nominal. Every other condition reads through the suite's own
+  ``sensors`` (None: the true state, as ``ideal`` to the bit); the metrics are always on the true state.
+  A human driver (``driver``) perceives the road itself and is not moved by this factor.
 
 Runs go through the sweep engine (:func:`neurodob.experiments.sweep.run_jobs`), one JSONL record
 each in ``OUT/results.jsonl``: a killed suite resumes where it stopped. The summary is a table per
@@ -45,6 +50,9 @@ METRICS = (("rmse_e_y_m", "e_y RMSE [mm]", 1e3, ".1f"), ("max_abs_e_y_m", "max |
            ("lane_departures", "lane departures", 1, "d"))
 
 
+SENSOR_LEVELS = ("ideal", "production", "degraded")   # the sensor quality factor's profiles
+
+
 @dataclass(frozen=True)
 class Condition:
     """One point of the suite: a factor at one level (everything else nominal)."""
@@ -57,6 +65,7 @@ class Condition:
     scales: tuple = ()             # ((dotted PlantConfig key, factor), ...): the profile's value times factor
     scheduled: bool = False        # controllers designed at the run's speed (else at the design speed)
     road: str | None = None        # a road of the same plan instead of the suite's (bank, crown)
+    sensors: str | None = None     # a sensor profile instead of the suite's (sensor quality)
 
     @property
     def label(self) -> str:
@@ -75,6 +84,7 @@ CONDITIONS = (
     *(Condition("delay", f"{ms:g} ms", overrides=(("steering.delay_s", ms / 1000.0),)) for ms in (0.0, 40.0, 80.0)),
     Condition("bank", "design rule", road="banked"),
     Condition("crown", "2 %", road="map2_crown"),
+    *(Condition("sensor quality", s, sensors=s) for s in SENSOR_LEVELS),
 )
 
 
@@ -96,7 +106,10 @@ def select_conditions(factors: str | None) -> tuple:
 
 @dataclass(frozen=True)
 class RobustnessConfig:
-    """What the suite runs. ``duration_s`` None: the whole road (``quick``: 20 s)."""
+    """What the suite runs. ``duration_s`` None: the whole road (``quick``: 20 s). ``driver``: the driver
+    specification (profile name, YAML file or plug-in entry) of the ``driver`` controller (None: ``D0``);
+    ``sensors``: the sensor profile (name or file) every condition but the sensor quality factor's reads
+    through (None: the true state)."""
 
     controllers: tuple = field(default_factory=lambda: tuple(ControllerEntry(n) for n in DEFAULT_CONTROLLERS
                                                              if n != "neurodob"))
@@ -106,6 +119,8 @@ class RobustnessConfig:
     duration_s: float | None = None
     seed: int = 0
     conditions: tuple = CONDITIONS
+    driver: str | None = None
+    sensors: str | None = None
 
 
 def _overrides(cond: Condition, plant_cfg) -> dict:
@@ -126,13 +141,17 @@ def robustness_specs(cfg: RobustnessConfig) -> list[tuple[Condition, RunSpec]]:
     for cond in cfg.conditions:
         over = json.dumps(_overrides(cond, base), sort_keys=True)
         road = cond.road or cfg.road
+        sensors = cond.sensors or cfg.sensors
         for c in cfg.controllers:
+            driver = cfg.driver if c.name == "driver" else None
             out.append((cond, RunSpec(
                 road=road, controller=c.label, controller_name=c.name, model=c.model,
-                options_json=json.dumps(c.options or {}, sort_keys=True), driver=None, shadow_driver=False,
+                options_json=json.dumps(c.options or {}, sort_keys=True), driver=driver, shadow_driver=False,
                 speed_kmh=float(cond.speed_kmh), friction=cond.friction, plant=cfg.plant, seed=int(cfg.seed),
-                duration_s=cfg.duration_s, inputs_sha256=_input_digest(road, cfg.plant, None, c.model),
-                plant_overrides_json=over, design_speed_kmh=None if cond.scheduled else float(cfg.design_speed_kmh))))
+                duration_s=cfg.duration_s,
+                inputs_sha256=_input_digest(road, cfg.plant, driver, c.model, c.name, sensors),
+                plant_overrides_json=over, design_speed_kmh=None if cond.scheduled else float(cfg.design_speed_kmh),
+                sensors=sensors)))
     return out
 
 
@@ -165,8 +184,10 @@ def run_robustness(cfg: RobustnessConfig, out_dir: str | Path, workers: int | No
 
     out = Path(out_dir)
     roads = tuple(dict.fromkeys([cfg.road] + [c.road for c in cfg.conditions if c.road]))
+    sensors = tuple(dict.fromkeys([cfg.sensors] + [c.sensors for c in cfg.conditions if c.sensors]))
     validate(SweepConfig(roads=roads, controllers=tuple(cfg.controllers), plants=(cfg.plant,),
-                         speeds_kmh=tuple(sorted({c.speed_kmh for c in cfg.conditions}))))
+                         speeds_kmh=tuple(sorted({c.speed_kmh for c in cfg.conditions})),
+                         drivers=(cfg.driver,) if cfg.driver is not None else (), sensors=sensors))
     pairs = robustness_specs(cfg)
     stats = run_jobs([s for _, s in pairs], out, progress=progress, workers=workers, on_result=on_result,
                      desc="robustness")
@@ -187,7 +208,7 @@ def _summary(cfg: RobustnessConfig, pairs, recs: dict) -> dict:
             "rms_steer_rate_radps": m["rms_steer_rate_radps"], "lane_departures": m["lane_departures"],
             "termination": m["termination"], "duration_s": m["duration_s"]}
     return {"road": cfg.road, "plant": cfg.plant, "design_speed_kmh": cfg.design_speed_kmh,
-            "duration_s": cfg.duration_s, "seed": cfg.seed,
+            "duration_s": cfg.duration_s, "seed": cfg.seed, "driver": cfg.driver, "sensors": cfg.sensors,
             "conditions": [c.label for c in cfg.conditions], "controllers": [c.label for c in cfg.controllers],
             "cells": cells, "complete": all(v is not None for row in cells.values() for v in row.values())}
 
@@ -221,7 +242,10 @@ def _write(summ: dict, out: Path) -> None:
     head = (f"# Robustness: {summ['road']}, plant `{summ['plant']}`, controllers designed at "
             f"{summ['design_speed_kmh']:g} km/h on the nominal model (scheduled columns: at the run's speed)\n\n"
             f"One factor at a time; {span} per run, seed {summ['seed']}. A lane departure is the car's body "
-            "crossing a lane line.\n\n")
+            "crossing a lane line. Controllers read "
+            + ("the true state" if not summ.get("sensors") else f"through the `{summ['sensors']}` sensors")
+            + " except under the sensor quality factor (its profile named); every metric is on the true state"
+            + (f"; the `driver` controller is `{summ['driver']}`" if summ.get("driver") else "") + ".\n\n")
     text = head + format_tables(summ)
     atomic_write(out / "robustness.md", lambda fh: fh.write(text.encode()))
     atomic_write(out / "robustness.json", lambda fh: fh.write(json.dumps(summ, indent=2, sort_keys=True).encode()))
