@@ -73,7 +73,7 @@ def assert_identical(a, b):
         assert x.shape == y.shape and np.array_equal(x, y), (name, float(np.max(np.abs(x - y))))
 
 
-@pytest.mark.parametrize("name", ["lqr", "lqr-ff", "dob", "dob-known-curvature", "lqr-ff-dob"])
+@pytest.mark.parametrize("name", ["lqr", "lqr-ff", "dob", "dob-known-curvature", "lqr-ff-dob", "preview", "preview-dob"])
 def test_compiled_run_equals_the_python_run_bit_for_bit_over_60_s_with_gusts(name, cfg, plant):
     ctrl = make_controller(name, plant=cfg)
     a, b = both(ctrl, plant, duration_s=60.0, seed=11)

@@ -13,11 +13,20 @@ THREAD_VARS = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THR
 
 
 def one_thread() -> None:
-    """Keep this process on one thread (torch and BLAS oversubscribe two cores badly otherwise)."""
+    """Keep this process on one thread (torch and BLAS oversubscribe two cores badly otherwise).
+
+    A torch already imported is set to one thread; one not imported yet is not imported here (that costs
+    1-2 s per worker): it reads ``OMP_NUM_THREADS=1`` when it is imported, and :func:`torch_one_thread`
+    is what a job that imports it later may call to be sure."""
     os.environ.update(THREAD_VARS)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
-    elif importlib.util.find_spec("torch") is not None:
+
+
+def torch_one_thread() -> None:
+    """Import torch (if installed) and set it to one thread."""
+    os.environ.update(THREAD_VARS)
+    if importlib.util.find_spec("torch") is not None:
         import torch
 
         torch.set_num_threads(1)

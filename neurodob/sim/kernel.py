@@ -13,8 +13,9 @@ What it covers (:func:`compiled_reason` says why a run does not qualify; such a 
 * plants on a flat road of one friction, or on open ground, with the constant-speed hold, the steering
   chain (delay, lag, rate limit, Ackermann), crosswind gusts, aerodynamic drag and crosswind moments,
   on the ``c`` step path; no wheel spin, no speed profile, no 3-D road surface, no split friction;
-* controllers of the exact classes ``LQRController`` and ``LQRFeedforwardController`` (unscheduled),
-  ``DOBController`` around either (unscheduled), and ``NeuroDOBController`` (unscheduled, whose features
+* controllers of the exact classes ``LQRController``, ``LQRFeedforwardController`` and ``PreviewController``
+  (unscheduled), ``DOBController`` around any of them (``dob``, ``dob-known-curvature``, ``lqr-ff-dob``,
+  ``preview-dob``; unscheduled), and ``NeuroDOBController`` (unscheduled, whose features
   are observation entries and ``delta_lqr``: the paper's network, with or without a linear skip path
   or mirror symmetry); a subclass, a plug-in or an object whose ``step`` was replaced runs in Python;
 * runs without shadows, sensors or a longitudinal controller.
@@ -33,6 +34,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from neurodob import signals as S
+from neurodob.controllers.preview import _preview_sum
 from neurodob.learning.runtime import _forward, _forward_general, _forward_mirror
 from neurodob.road.surface import project_2d
 from neurodob.vehicle.tyre import P_FX_CMD, S_FZ, tyre_step
@@ -41,8 +43,8 @@ __all__ = ["compiled_reason", "run_compiled", "KERNEL_ENV"]
 
 KERNEL_ENV = "NEURODOB_KERNEL"   # "0" (or "python") makes every rollout take the Python path
 
-# controller kinds
-C_LQR, C_LQR_FF, C_DOB_LQR, C_DOB_LQR_FF, C_NEURODOB = range(5)
+# controller kinds (the DOB is a flag on top of the first three)
+C_LQR, C_LQR_FF, C_PREVIEW, C_NEURODOB = range(4)
 # run status
 ST_TIME, ST_END, ST_OFF, ST_BAD_CMD, ST_DIVERGED = range(5)
 
@@ -60,9 +62,10 @@ N_PX = 12
 CP_K1, CP_K2, CP_K3, CP_K4, CP_C0, CP_C2 = range(6)
 CP_PHI1, CP_PHI3, CP_G1, CP_G3, CP_H1, CP_H3, CP_Q1, CP_Q3, CP_A, CP_CLIP = 6, 10, 14, 15, 16, 17, 18, 19, 20, 21
 CP_EPS, CP_BOUT = 6, 7
-N_CP = 22
+CP_STEP_M = 22          # the preview window's spacing [m]
+N_CP = 23
 # controller integers CI (int64)
-CI_KIND, CI_NSTAGE, CI_LQR_POS, CI_PLAIN, CI_FWD, CI_NSRC, CI_SRC = range(7)   # CI_SRC: pairs (j, obs index)
+CI_KIND, CI_NSTAGE, CI_LQR_POS, CI_PLAIN, CI_FWD, CI_NSRC, CI_DOB, CI_PREV_ROAD, CI_SRC = range(9)  # CI_SRC: (j, obs index) pairs
 # controller state CS (float64): DOB stages from CS_STAGES, its previous observation, d_raw, d_hat;
 # NeuroDOB's counters
 CS_HAS_PREV, CS_PREV, CS_D_RAW, CS_D_HAT, CS_STAGES = 0, 1, 7, 8, 9
@@ -317,7 +320,7 @@ def _plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, pr
 
 
 @njit(cache=True)
-def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z):
+def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start):
     """The controller's ``step(obs)`` (kinds C_*), same arithmetic as its Python class."""
     kind = CI[CI_KIND]
     e_y, e_y_dot, e_psi, e_psi_dot = obs[S.E_Y], obs[S.E_Y_DOT], obs[S.E_PSI], obs[S.E_PSI_DOT]
@@ -358,12 +361,14 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z):
         CS[CS_LAST_C] = dc
         return u + dc
     fb = CP[CP_K1] * e_y + CP[CP_K2] * e_y_dot + CP[CP_K3] * e_psi + CP[CP_K4] * e_psi_dot
-    if kind == C_LQR or kind == C_DOB_LQR:
-        base = -fb
-    else:
+    if kind == C_LQR_FF:
         v = obs[S.SPEED]
         base = (CP[CP_C0] + CP[CP_C2] * v * v) * obs[S.CURVATURE] - fb
-    if kind == C_LQR or kind == C_LQR_FF:
+    else:
+        base = -fb
+        if kind == C_PREVIEW and CI[CI_PREV_ROAD] != 0:
+            base -= _preview_sum(obs[S.S], CP[CP_STEP_M], pk, pr_s, pr_k, pr_start)
+    if CI[CI_DOB] == 0:
         return base
     # the disturbance observer's update (DisturbanceObserver.update)
     v = obs[S.SPEED]
@@ -400,7 +405,7 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z):
 @njit(cache=True)
 def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn, prm, idx, st, PP, PX, buf,
              starts, signs, G, E, SS, K, DK, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z,
-             obs, obs_log, cmd_log, tyre_log, qpos_log):
+             pk, pr_s, pr_k, pr_start, obs, obs_log, cmd_log, tyre_log, qpos_log):
     """Up to ``n`` control steps of the lean runner's loop from the observation ``obs`` (already taken).
 
     Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_OFF (off road),
@@ -411,7 +416,7 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
     k = 0
     u = 0.0
     while k < n:
-        u = _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z)
+        u = _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start)
         for j in range(obs.shape[0]):
             obs_log[k, j] = obs[j]
         cmd_log[k] = u
@@ -437,11 +442,12 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
 
 # ------------------------------------------------------------------------------------------ the Python side
 def _controller_spec(c):
-    """``(CI, CP, CS, net arrays, writer)`` for a compilable controller, or a string: why it is not one.
-    ``writer(CS)`` puts the kernel's controller state back into ``c`` after the run."""
+    """``(CI, CP, CS, net arrays, preview arrays, writer)`` for a compilable controller, or a string: why it is
+    not one. ``writer(CS)`` puts the kernel's controller state back into ``c`` after the run."""
     from neurodob.controllers.dob import DOBController
     from neurodob.controllers.lqr import LQRController, LQRFeedforwardController
     from neurodob.controllers.neurodob import NeuroDOBController
+    from neurodob.controllers.preview import PreviewController
 
     if "step" in vars(c):
         return "its step() was replaced on the instance"
@@ -449,31 +455,41 @@ def _controller_spec(c):
     CP = np.zeros(N_CP)
     CS = np.zeros(N_CS)
     net = None
+    z1 = np.zeros(1)
+    prev = (z1, z1, z1, np.zeros(1, np.int64))
+    bases = (LQRController, LQRFeedforwardController, PreviewController)
 
-    def lqr_kind(base):
-        if type(base) not in (LQRController, LQRFeedforwardController) or "step" in vars(base):
+    def base_kind(base):
+        nonlocal prev
+        if type(base) not in bases or "step" in vars(base):
             return f"controller {type(base).__name__} is not one of the compiled kinds"
         if base._sched is not None:
-            return "a speed-scheduled LQR is not compiled"
+            return f"a speed-scheduled {type(base).__name__} is not compiled"
         CP[CP_K1:CP_K4 + 1] = (base._k1, base._k2, base._k3, base._k4)
         if type(base) is LQRFeedforwardController:
             CP[CP_C0], CP[CP_C2] = base._c0, base._c2
             return C_LQR_FF
+        if type(base) is PreviewController:
+            if base._road_s is not None:
+                CI[CI_PREV_ROAD] = 1
+                CP[CP_STEP_M] = base._step_m
+                prev = (np.ascontiguousarray(base.Kp, float), base._road_s, base._road_curvature, base._start)
+            return C_PREVIEW
         return C_LQR
 
     def nothing(CS):
         return None
 
     writer = nothing
-    if type(c) in (LQRController, LQRFeedforwardController):
-        kind = lqr_kind(c)
+    if type(c) in bases:
+        kind = base_kind(c)
         if isinstance(kind, str):
             return kind
     elif type(c) is DOBController:
-        kind = lqr_kind(c.base)
+        kind = base_kind(c.base)
         if isinstance(kind, str):
             return kind
-        kind = C_DOB_LQR if kind == C_LQR else C_DOB_LQR_FF
+        CI[CI_DOB] = 1
         o = c.observer
         if o._sched is not None:
             return "a speed-scheduled DOB is not compiled"
@@ -523,9 +539,8 @@ def _controller_spec(c):
         return f"controller {type(c).__name__} is not one of the compiled kinds"
     CI[CI_KIND] = kind
     if net is None:
-        z1 = np.zeros(1)
         net = (np.zeros((0, 1, 1)), np.zeros((0, 1)), z1, z1, z1, z1, z1.copy(), z1.copy(), z1.copy())
-    return CI, CP, CS, net, writer
+    return CI, CP, CS, net, prev, writer
 
 
 def compiled_reason(controller, plant, shadow=(), sensors=None) -> str | None:
@@ -580,7 +595,7 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
     from neurodob.road.geometry import _END_TOL_M
     from neurodob.vehicle.plant import PlantDivergence
 
-    CI, CP, CS, net, write_ctrl = _controller_spec(controller)
+    CI, CP, CS, net, prev, write_ctrl = _controller_spec(controller)
     d, m = plant.data, plant.model
     ch, st_chain, sh, wind, aero, tr = plant._chassis_id, plant.steering, plant.speed_hold, plant.wind, plant.aero, plant.tracker
     PP = np.zeros(N_PP)
@@ -627,7 +642,7 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
     W, bb, w_out, w_lin, mirror, x, xm, h, z = net
     k, status, u = run_loop(n, ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, d.xmat, warn,
                             t.prm, t.idx, t.state, PP, PX, buf, starts, signs, G, E, SS, K, DK, CI, CP, CS,
-                            W, bb, w_out, w_lin, mirror, x, xm, h, z, obs, obs_log, cmd_log, tyre_log, qpos_log)
+                            W, bb, w_out, w_lin, mirror, x, xm, h, z, *prev, obs, obs_log, cmd_log, tyre_log, qpos_log)
     # the Python objects take the kernel's state: the plant and the controller continue as after a Python run
     plant.time_s = float(PX[PX_TIME])
     st_chain.output, st_chain._i, st_chain._buf = float(PX[PX_STEER_OUT]), int(PX[PX_STEER_I]), buf.tolist()
