@@ -26,7 +26,8 @@ from typing import Mapping, MutableMapping
 
 from neurodob.errors import InputError, one_line
 
-__all__ = ["BACKENDS", "FIXES", "has_display", "choose_backend", "backend_name", "check_backend", "context_class"]
+__all__ = ["BACKENDS", "FIXES", "has_display", "choose_backend", "backend_name", "check_backend", "context_class",
+           "backend_error"]
 
 BACKENDS = ("egl", "osmesa", "glfw")
 DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY")
@@ -117,6 +118,15 @@ def check_backend(environ: Mapping[str, str] | None = None) -> str:
     if cause is not None:
         raise InputError(f"cannot render ({where}): {cause}; {FIXES[backend]}")
     return backend
+
+
+def backend_error(exc: BaseException, environ: Mapping[str, str] | None = None) -> InputError:
+    """The one-line :class:`InputError` (cause and fix) for ``exc``, raised while a renderer of the current
+    backend was being made: for renderers made without :func:`check_backend` first (the library's own use)."""
+    env = os.environ if environ is None else environ
+    backend = backend_name(env)
+    where = f"MUJOCO_GL={env['MUJOCO_GL']}" if env.get("MUJOCO_GL") else "MUJOCO_GL unset or empty: glfw"
+    return InputError(f"cannot render ({where}): {_cause(backend, exc)}; {FIXES[backend]}")
 
 
 def _probe(backend: str) -> str | None:

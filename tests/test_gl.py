@@ -118,10 +118,33 @@ def test_render_without_a_working_backend_fails_in_one_line_before_simulating(tm
 
 
 @pytest.mark.skipif(not HAS_OSMESA, reason="libOSMesa is not installed (Debian package libosmesa6)")
-def test_osmesa_renders_where_its_library_is_installed():
+def test_osmesa_renders_where_its_library_is_installed(tmp_path):
     code = "from neurodob import gl; print(gl.check_backend())"
     env = {**os.environ, "MUJOCO_GL": "osmesa", "PYTHONPATH": str(ROOT)}
     env.pop("PYOPENGL_PLATFORM", None)
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == "osmesa", proc.stderr
     assert proc.stderr == ""
+    proc, _, out = _render(tmp_path, {"MUJOCO_GL": "osmesa"})   # the whole command, on OSMesa
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert out.stat().st_size > 0 and "wrote" in proc.stdout
+
+
+def test_a_renderer_made_without_the_check_is_one_line_too(tmp_path):
+    """The library's own use (render_comparison, reproduce's video): no libEGL is one InputError line."""
+    (tmp_path / "hook").mkdir()
+    (tmp_path / "hook" / "sitecustomize.py").write_text(NO_EGL_HOOK)
+    code = ("from neurodob.errors import InputError\n"
+            "from neurodob.sim import render\n"
+            "from neurodob.vehicle.plant import build_model\n"
+            "from neurodob.vehicle.plant_config import load_plant\n"
+            "try:\n"
+            "    render.OffscreenRenderer(build_model(load_plant('default')), 32, 32)\n"
+            "except InputError as exc:\n"
+            "    print(exc)\n")
+    env = {**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": f"{tmp_path / 'hook'}{os.pathsep}{ROOT}"}
+    env.pop("PYOPENGL_PLATFORM", None)
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == ("cannot render (MUJOCO_GL=egl): the EGL library (libEGL) was not found; "
+                                   f"{gl.FIXES['egl']}")

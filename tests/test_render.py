@@ -187,6 +187,19 @@ def test_the_e_y_chart_draws_every_car_up_to_now_with_a_marker(trajs):
     assert abs((marker_col(late) - marker_col(early)) - 0.5 * (chart.px1 - chart.px0)) <= 1.5
 
 
+def test_a_thumbnail_has_no_chart_a_tile_has_one(plant, trajs):
+    a = trajs[0]
+    small = [list(render.comparison_frames([a], ["a"], plant.model, "top", 120, 80, fps=5, duration_s=0.2,
+                                           overlays=ov))[-1] for ov in ((), ("chart",))]
+    assert not render.EyChart.fits(120, 80) and np.array_equal(*small)
+    big = [list(render.comparison_frames([a], ["a"], plant.model, "top", 160, 120, fps=5, duration_s=0.2,
+                                         overlays=ov))[-1] for ov in ((), ("chart",))]
+    changed = np.abs(big[0].astype(int) - big[1].astype(int)).sum(axis=2) > 0
+    assert render.EyChart.fits(160, 120) and changed[60:, 80:].mean() > 0.5 and not changed[:60].any()
+    with pytest.raises(InputError, match="at least 136x96 px"):
+        render.EyChart([a], 120, 80, t_end_s=1.0)
+
+
 def test_nice_scale_and_overlay_names():
     assert [render._nice_ceil(x) for x in (0.01, 0.0101, 0.03, 0.185, 0.26, 0.51)] == [0.01, 0.02, 0.05, 0.2, 0.5, 1.0]
     assert render.check_overlays("none") == ()

@@ -4,9 +4,19 @@ Rendering happens *after* a run, from the logged ``Trajectory.qpos``: for each f
 written into an ``MjData``, ``mj_forward`` places bodies and cameras, and MuJoCo draws the scene
 offscreen. Nothing renders inside the control loop.
 
-Backend: EGL unless the user set ``MUJOCO_GL`` (``egl``, ``osmesa`` or ``glfw``). Importing this
-module sets ``MUJOCO_GL=egl`` when it is unset; the GL context is created from the matching
-``mujoco.<backend>`` module, so it works even when ``mujoco`` was imported earlier.
+Backend: as ``MUJOCO_GL`` says (``egl``, ``osmesa`` or ``glfw``). Importing this module applies
+:func:`neurodob.gl.choose_backend` (``MUJOCO_GL=egl`` only when it is unset and no display is present;
+a value the user set is never changed); the GL context is created from the matching
+``mujoco.<backend>`` module, so it works even when ``mujoco`` was imported earlier. A backend that
+cannot render is one :class:`~neurodob.errors.InputError` line naming the fix (the Debian package);
+:func:`neurodob.gl.check_backend` finds that out before any work (``neurodob render`` calls it first).
+
+Overlays (:data:`OVERLAYS`, all on by default): the lane centreline (e_y = 0) as a magenta strip on
+the road surface, each car's driven trail (the road point at its logged arc length and e_y, so its
+offset from the centreline is exactly the e_y in the labels) in its label colour, in every tile,
+and an inset chart (:class:`EyChart`) of every car's e_y against time over the clip, drawn up to the
+current time with a marker at it. Strips are scene geoms (flat boxes, :func:`add_polyline`) about
+2.5 px wide at any tile size; they cover the followed car's neighbourhood only.
 
 Fast settings (:func:`fast_visual_settings`, applied to the model handed to the renderer): no
 multisampling (``model.vis.quality.offsamples = 0``), shadows and reflections off, 2-D textures
@@ -14,8 +24,10 @@ flattened to their mean colour. On a loaded 2-core CPU with Mesa llvmpipe: 640x4
 50 frames/s, top view about 100, against 8 at MuJoCo's defaults.
 
 Cameras: ``chase`` rides with the chassis (behind and above; it pitches and rolls with the car, so
-it follows it over hills), ``top`` looks straight down and follows the car. Two more keep the
-horizon level so the road's own tilt shows: ``rear`` looks along the car's heading from behind and
+it follows it over hills), ``top`` looks straight down from 30 m and follows the car (north up),
+``top-zoom`` looks straight down on the car with its heading up, ``top_zoom_width_m`` of ground
+across the frame (8 m by default: 80 px/m at 640 px, so 5 cm of e_y is 4 px) and the car
+see-through. Two more keep the horizon level so the road's own tilt shows: ``rear`` looks along the car's heading from behind and
 a little above (a bank or crown shows as the road surface tilting against the horizon, hills as
 the road rising ahead), ``side`` looks across the car from its right, 15 deg down (grade shows
 as the road's slope, the bank as the car's lean). Both are MuJoCo free cameras placed each frame
@@ -57,10 +69,6 @@ OVERLAYS = ("centreline", "trails", "chart")
 GHOST_RGBA = ((0.15, 0.45, 0.95, 0.55), (0.95, 0.8, 0.1, 0.55), (0.2, 0.85, 0.3, 0.55))
 LABEL_RGB = ((230, 40, 40), (40, 110, 240), (240, 200, 30), (50, 200, 80))  # car 0 is the model's red
 CENTRELINE_RGBA = (0.85, 0.15, 0.85, 1.0)  # magenta: apart from the white lane lines and every car colour
-
-
-def _gl_context_class():
-    return gl.context_class(gl.backend_name())
 
 
 # A flat material lit like its texture: under the scene's lights an untextured material renders
@@ -111,9 +119,15 @@ class OffscreenRenderer:
         fast_visual_settings(model, flat_textures)
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-        self._gl = _gl_context_class()(self.width, self.height)
-        self._gl.make_current()
-        self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        self._gl = None
+        backend = gl.backend_name()   # MUJOCO_GL=bogus: one line
+        try:
+            self._gl = gl.context_class(backend)(self.width, self.height)
+            self._gl.make_current()
+            self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except Exception as exc:  # no libEGL / libOSMesa / display: one line with the fix, not a GL traceback
+            self._gl = None
+            raise gl.backend_error(exc) from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
         self._scn = mujoco.MjvScene(model, maxgeom=max_geom)
         self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
@@ -479,10 +493,23 @@ class EyChart:
     current time, with a marker at it (:meth:`draw`). The vertical scale is symmetric, the largest |e_y|
     of any car in the clip rounded up (1, 2, 2.5, 5 x 10^n m; at least 1 cm)."""
 
-    def __init__(self, trajectories, frame_width: int, frame_height: int, t_end_s: float, tile_width: int | None = None):
+    MIN_FRAME_PX = (136, 96)   # smaller frames get no chart (it would hide the view)
+
+    @staticmethod
+    def _size(frame_width: int, frame_height: int, tile_width: int | None = None) -> tuple[int, int]:
         base = min(frame_width, tile_width or frame_width)
-        self.w = int(min(frame_width - 16, max(150, round(0.6 * base))))
-        self.h = int(max(48, round(0.27 * frame_height)))
+        return (int(min(frame_width - 16, max(150, round(0.6 * base)))), int(max(48, round(0.27 * frame_height))))
+
+    @classmethod
+    def fits(cls, frame_width: int, frame_height: int) -> bool:
+        """Whether a frame this size [px] has room for the chart (at least :attr:`MIN_FRAME_PX`)."""
+        return frame_width >= cls.MIN_FRAME_PX[0] and frame_height >= cls.MIN_FRAME_PX[1]
+
+    def __init__(self, trajectories, frame_width: int, frame_height: int, t_end_s: float, tile_width: int | None = None):
+        if not self.fits(frame_width, frame_height):
+            raise InputError(f"an e_y chart needs a frame of at least {self.MIN_FRAME_PX[0]}x{self.MIN_FRAME_PX[1]} px; "
+                             f"got {frame_width}x{frame_height}")
+        self.w, self.h = self._size(frame_width, frame_height, tile_width)
         self.x0 = frame_width - self.w - 8
         self.y0 = frame_height - self.h - 8
         self.font_px = max(9, self.h // 9)
@@ -592,8 +619,8 @@ def comparison_frames(trajectories, labels, model: mujoco.MjModel, camera: str =
     strips = _Strips(trajectories, road, camera, top_zoom_width_m, overlays, tile_w, tile_h) if (
         "trails" in overlays or "centreline" in overlays) else None
     chart = None
-    if "chart" in overlays:
-        frame_w = tile_w * (n if layout == "side" else 1)
+    frame_w = tile_w * (n if layout == "side" else 1)
+    if "chart" in overlays and EyChart.fits(frame_w, tile_h):   # a thumbnail-sized video has no room for it
         chart = EyChart(trajectories, frame_w, tile_h, t_end_s=len(idx) / fps, tile_width=tile_w)
     try:
         with OffscreenRenderer(model, tile_w, tile_h, top_zoom_width_m=top_zoom_width_m) as rnd:
@@ -650,7 +677,8 @@ def render_comparison(trajectories, labels, plant_cfg, road, out_path, camera: s
     duration_s : clip length [s]; default the longest trajectory.
     overlays : any of :data:`OVERLAYS`: ``centreline`` (the lane centre, e_y = 0, a magenta strip on the road),
         ``trails`` (each car's driven path so far, in its label colour, in every tile), ``chart`` (an inset of
-        every car's e_y against time over the clip, with a marker at the current time). Default: all three.
+        every car's e_y against time over the clip, with a marker at the current time; left out of frames
+        smaller than :attr:`EyChart.MIN_FRAME_PX`). Default: all three.
 
     Returns ``{"path", "frames", "width", "height", "render_fps", "encode_wall_s", "wall_s"}``;
     ``render_fps`` counts rendered views (tiles) per second of rendering alone (labels and overlays included).
