@@ -191,8 +191,10 @@ def test_suite_runs_deterministic_tasks_once_and_writes_report_and_plots(tmp_pat
         assert f"plots/{t_}" in report
 
 
-def test_suite_reads_through_sensors_and_never_runs_noisy_sensing_once(tmp_path):
-    from neurodob.experiments.suite import run_suite, select_tasks
+def test_suite_reads_through_the_tasks_sensors_and_never_runs_noisy_sensing_once(tmp_path):
+    from neurodob import tasks
+    from neurodob.controllers import make_controller
+    from neurodob.experiments.suite import episode_seed, run_suite, select_tasks
 
     pairs = select_tasks(["map2"])
     runs = {}
@@ -202,12 +204,19 @@ def test_suite_reads_through_sensors_and_never_runs_noisy_sensing_once(tmp_path)
     row = {s: summ["rows"][0] for s, summ in runs.items()}
     assert row[None]["episodes"] == row["ideal"]["episodes"] == 1          # deterministic, sensing ideal
     assert row["ideal"]["return"]["mean"] == row[None]["return"]["mean"]
-    assert row["ideal"]["rmse_estimate_e_y_m"]["mean"] == 0.0
+    assert "rmse_estimate_e_y_m" not in row["ideal"]                       # ideal runs no sensor model
     assert row["production"]["episodes"] == 2 and not row["production"]["deterministic"]
     ret = row["production"]["returns"]
     assert ret[0] != ret[1]                                                  # seeded sensor noise
     assert row["production"]["rmse_e_y_m"]["mean"] > 3 * row[None]["rmse_e_y_m"]["mean"]
     assert "through the `production` sensors" in (tmp_path / "production" / "report.md").read_text()
+    assert 0.002 < row["production"]["rmse_estimate_e_y_m"]["mean"] < 0.03
+    # the suite's episode is the task's own: neurodob.tasks.run_episode on the task loaded with the sensors
+    s = episode_seed(0, 1)
+    env = tasks.load("lane_keeping", "map2", task_kwargs={"random": s, "time_limit": 8.0, "sensors": "production"})
+    by_hand = tasks.run_episode(env, make_controller("lqr-ff", plant=env.physics.plant.cfg), s)
+    rec = {r["spec"]["episode"]: r["metrics"] for r in read_results(tmp_path / "production" / RESULTS_FILE)}
+    assert by_hand["return"] == rec[1]["return"] == ret[1] and by_hand["rmse_e_y_m"] == rec[1]["rmse_e_y_m"]
 
 
 # ------------------------------------------------------------------------------ no silent fallback

@@ -23,15 +23,17 @@ and a killed evaluation resumes where it stopped.
 
 Controllers are built-in names, plug-ins (``FILE.py:Class``, a :class:`neurodob.Controller`) or
 ``driver`` with a driver specification (a profile, a YAML file or a plug-in :class:`neurodob.Driver`).
-With ``sensors`` (a profile name or file, :mod:`neurodob.sensing`) every controller but a human driver
-(``perceives_road``) reads what those sensors and their estimator deliver from the task's true signals,
-seeded per episode; the return, e_y and steering metrics stay on the true state.
+With ``sensors`` (a profile name or file, :mod:`neurodob.sensing`) every episode's task is loaded with
+that ``sensors`` option: its observations and ``task.signals_seen`` come through the sensors (seeded from
+the episode seed) and every controller but a human driver (``perceives_road``) reads them; the return,
+e_y and steering metrics stay on the true state.
 
 Steering effort, per episode, on the applied road-wheel angle delta [rad] at the control period dt:
 ``rms_steer_rate_radps`` = RMS of (delta[k+1] - delta[k]) / dt [rad/s] and
 ``steer_total_variation_rad`` = sum |delta[k+1] - delta[k]| [rad] (the total angle the wheels travelled).
 
-Deterministic tasks: a task whose episodes do not depend on the seed (:func:`task_ignores_seed`) run
+Deterministic tasks: a task whose episodes do not depend on the seed (the task's ``deterministic``,
+:func:`task_ignores_seed`) run
 with a controller that has no noise of its own gives the same episode for every seed; the suite runs
 it once and says so (``deterministic`` in the summary, "1 (deterministic)" in the report) instead of
 repeating one run (not under noisy sensors, seeded per episode). Intervals are 95 % Student-t intervals
@@ -168,45 +170,13 @@ def interval95(values) -> dict:
     return {"mean": m, "std": sd, "lo": m - half, "hi": m + half, "n": n}
 
 
-def _road_digest(road) -> str:
-    """A digest of a road's geometry (its centreline and curvature at 1 m steps)."""
-    from neurodob.controllers.track import Track
+def task_ignores_seed(domain: str, task: str) -> bool:
+    """True when episodes of ``domain/task`` do not depend on the episode seed: the task's own
+    ``deterministic`` (no road drawn per episode, a fixed start, no gusts, exact sensors; the
+    ``deterministic`` tag, :data:`neurodob.tasks.DETERMINISTIC`)."""
+    from neurodob import tasks
 
-    tr = Track(road)
-    pts = [tr.sample(float(x)) for x in np.arange(0.0, tr.length_m, 1.0)]
-    return hashlib.sha256(np.asarray(pts, float).tobytes()).hexdigest()
-
-
-_IGNORES_SEED: dict = {}
-
-
-def task_ignores_seed(domain: str, task: str, time_limit_s: float | None = None) -> bool:
-    """True when episodes of ``domain/task`` do not depend on the episode seed.
-
-    The task's own word where it gives one (a boolean ``ignores_seed`` attribute of the task object: the
-    hook for the task suite to declare it); otherwise measured: two seeds' environments after ``reset``
-    must have the same signals, the same road geometry and no gusts (the plant's only random part, drawn
-    from the seed). Cached per process."""
-    key = (domain, task, time_limit_s)
-    if key not in _IGNORES_SEED:
-        from neurodob import tasks
-
-        states = []
-        for s in (episode_seed(0, 0), episode_seed(0, 1)):
-            kw = {"random": s}
-            if time_limit_s is not None:
-                kw["time_limit"] = time_limit_s
-            env = tasks.load(domain, task, task_kwargs=kw)
-            declared = getattr(env.task, "ignores_seed", None)
-            if isinstance(declared, bool):
-                _IGNORES_SEED[key] = declared
-                return declared
-            env.reset()
-            ph = env.physics
-            states.append((ph.signals().tobytes(), _road_digest(ph.road()), bool(ph.plant.wind.active)))
-        a, b = states
-        _IGNORES_SEED[key] = a == b and not a[2]
-    return _IGNORES_SEED[key]
+    return (domain, task) in tasks.DETERMINISTIC
 
 
 def suite_jobs(controllers, task_pairs, episodes: int, seed: int = 0, time_limit_s: float | None = None,
@@ -228,58 +198,35 @@ def suite_jobs(controllers, task_pairs, episodes: int, seed: int = 0, time_limit
     return jobs
 
 
-def run_episode(env, controller, seed: int, sensors=None) -> dict:
+def run_episode(env, controller, seed: int) -> dict:
     """Drive one episode of ``env`` (a dm_control Environment of the lane_keeping domain) with
-    ``controller``; returns its return, e_y RMSE [m], steering effort (``rms_steer_rate_radps`` [rad/s],
+    ``controller`` through :class:`neurodob.tasks.ControllerPolicy` (the road, the signals it reads, the
+    action scale; on a task with ``sensors`` the controller reads ``task.signals_seen(physics)``, a human
+    driver with ``perceives_road`` the exact state), as :func:`neurodob.tasks.run_episode` does.
+
+    Returns the episode's return, e_y RMSE [m], steering effort (``rms_steer_rate_radps`` [rad/s],
     ``steer_total_variation_rad`` [rad], on the applied road-wheel angle), steps, termination and lane
-    departure.
+    departure; on a task with non-ideal sensors also ``rmse_estimate_e_y_m`` (the e_y the sensors reported
+    against the truth [m]) and ``lane_lost_fraction``. Every other metric is on the true state."""
+    from neurodob.signals import E_Y
+    from neurodob.tasks import ControllerPolicy
 
-    ``sensors``: None (the controller reads ``physics.signals()``, the true state) or a
-    :class:`~neurodob.sensing.config.SensorConfig`: the controller (unless it ``perceives_road``, a human
-    driver) reads what :class:`~neurodob.sensing.sensors.Sensors` deliver from the true signals, seeded from
-    ``seed``; the result then adds ``rmse_estimate_e_y_m`` (the e_y it read against the truth [m]) and
-    ``lane_lost_fraction``. Every other metric is on the true state."""
-    physics = env.physics
-    spec = env.action_spec()
-    scale = 1.0 / physics.plant.max_steer_rad if spec.name == "steer_normalised" else 1.0
+    physics, task = env.physics, env.task
+    policy = ControllerPolicy(env, controller)
     ts = env.reset()
-    controller.reset(physics.road(), seed)
-    sense = None
-    if sensors is not None:
-        from neurodob.errors import require_type
-        from neurodob.sensing import SensorConfig, Sensors
-        from neurodob.signals import E_Y
-        from neurodob.vehicle.bicycle import BicycleModel
-
-        require_type(sensors, SensorConfig, "run_episode(sensors)", "use neurodob.sensing.load_sensors(name)")
-        plant = physics.plant
-        # the task's curvature preview distance (the Physics keeps it; the plant's own when it does not)
-        preview_m = float(getattr(physics, "_preview_m", plant.preview_m))
-        sens = Sensors(sensors, BicycleModel.from_plant(plant.cfg), plant.control_timestep_s, preview_m)
-        tracker = plant.tracker
-        sens.reset(np.random.SeedSequence([int(seed), 0x5E45]), physics.signals(),
-                   tracker.curvature_ahead if tracker is not None else None)
-        if hasattr(controller, "attach_sensors"):
-            controller.attach_sensors(sens)
-        sense = None if getattr(controller, "perceives_road", False) else sens.step
-        sense_all = sens.step
-        est_sq, lost = 0.0, 0
-    action = np.zeros(1)
+    policy.reset(seed)
+    sensed = getattr(task, "sensors", None) is not None
     dt = physics.plant.control_timestep_s
     ret, sq, n = 0.0, 0.0, 0
     rate_sq, tv = 0.0, 0.0
+    est_sq, lost = 0.0, 0
     prev = physics.steer_applied()
     while not ts.last():
-        obs = physics.signals()
-        if sensors is not None:
-            seen = sense_all(obs)
-            d = seen[E_Y] - obs[E_Y]
-            est_sq += float(d * d)
-            lost += bool(sens.lane_lost)
-            if sense is not None:
-                obs = seen
-        action[0] = controller.step(obs) * scale
-        ts = env.step(action)
+        if sensed:   # what the sensors report this step (stepped once per step, however often asked)
+            d = float(task.signals_seen(physics)[E_Y]) - physics.lateral_error()
+            est_sq += d * d
+            lost += bool(task.sensors.lane_lost)
+        ts = env.step(policy())
         ret += float(ts.reward)
         e = physics.lateral_error()
         sq += e * e
@@ -295,7 +242,7 @@ def run_episode(env, controller, seed: int, sensors=None) -> dict:
            "steer_total_variation_rad": tv,
            "termination": reason, "lane_departures": int(reason == "left_lane"),
            "discount": float(ts.discount)}
-    if sensors is not None:
+    if sensed:
         out["rmse_estimate_e_y_m"] = math.sqrt(est_sq / n) if n else math.nan
         out["lane_lost_fraction"] = lost / n if n else math.nan
     return out
@@ -313,16 +260,13 @@ def run_suite_job(job: SuiteJob) -> dict:
         kw = {"random": s}
         if job.time_limit_s is not None:
             kw["time_limit"] = job.time_limit_s
+        if job.sensors is not None:
+            kw["sensors"] = job.sensors      # the task's own sensors: observations and signals_seen through them
         env = tasks.load(job.domain, job.task, task_kwargs=kw)
         driver = None if job.driver is None else load_driver(job.driver)
         ctrl = make_controller(job.controller_name, plant=env.physics.plant.cfg, model=job.model, driver=driver,
                                **json.loads(job.options_json))
-        sensors = None
-        if job.sensors is not None:
-            from neurodob.sensing.config import load_sensors
-
-            sensors = load_sensors(job.sensors)
-        rec.update(status="ok", metrics=run_episode(env, ctrl, s, sensors=sensors))
+        rec.update(status="ok", metrics=run_episode(env, ctrl, s))
     except Exception as exc:  # recorded, not fatal to the suite
         rec.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=6))
     rec["timing"] = {"wall_s": time.perf_counter() - t0}
@@ -546,7 +490,7 @@ def run_suite(controllers, task_pairs, out_dir: str | Path, episodes: int = 3, s
         noisy_sensors = not load_sensors(sensors).is_ideal   # sensor noise is drawn from the episode seed
     if once_if_deterministic and episodes > 1 and not noisy_sensors:
         quiet = [c.label for c in controllers if not noisy[c.label]]
-        det = [(d, t) for d, t in task_pairs if quiet and task_ignores_seed(d, t, time_limit_s)]
+        det = [(d, t) for d, t in task_pairs if quiet and task_ignores_seed(d, t)]
         once = frozenset((c, d, t) for c in quiet for d, t in det)
     jobs = suite_jobs(controllers, task_pairs, episodes, seed, time_limit_s, driver=driver, sensors=sensors,
                       once=once)
