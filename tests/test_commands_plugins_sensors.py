@@ -260,3 +260,19 @@ def test_stability_checks_a_plugin_drivers_states_too(tmp_path, capsys):
     assert rep["local_spectral_radius_max_driver"] == d["local_spectral_radius_max"] > 0.5
     assert main(argv + ["--driver", f"{FILE}:Stanley"]) == 2
     assert "is not a subclass of neurodob.Driver" in _one_line_error(capsys)
+
+
+def test_suite_jobs_of_older_suites_keep_their_ids_and_new_fields_change_them():
+    import dataclasses
+    import hashlib
+
+    from neurodob.experiments.suite import suite_jobs
+
+    job = suite_jobs([ControllerEntry("lqr")], [("lane_keeping", "map2")], 1)[0]
+    old = {k: v for k, v in dataclasses.asdict(job).items()
+           if k not in ("driver", "options_json", "sensors", "inputs_sha256")}
+    old_id = "suite-" + hashlib.sha256(json.dumps(old, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
+    assert job.run_id == old_id                       # results.jsonl of an older suite stays done
+    sensed = suite_jobs([ControllerEntry("lqr")], [("lane_keeping", "map2")], 1, sensors="production")[0]
+    drv = suite_jobs([ControllerEntry("driver")], [("lane_keeping", "map2")], 1, driver="D3")[0]
+    assert sensed.inputs_sha256 and len({job.run_id, sensed.run_id, drv.run_id}) == 3
