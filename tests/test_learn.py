@@ -106,3 +106,33 @@ def test_a_training_config_of_ones_own_is_trained_as_given(tmp_path):
                LearnConfig(rounds=1, duration_s=30.0, validation_roads=1), SMALL_MLP, seed=0, progress=False)
     assert list(ck["learn"]["recipes"]) == ["config"] and ck["learn"]["symmetry_test"] is None
     assert ck["learn"]["train_config"]["hidden_sizes"] == [16, 16] and ck["learn"]["recipe"] == "config"
+
+
+def test_plain_lqr_competes_and_is_returned_when_nothing_learned_is_closer(tmp_path):
+    """A driver whose noise-free twin *is* the LQR: a model fitted to its noisy drive can only move away
+    from it, so plain LQR (distance 0 on validation) wins, and the checkpoint says so: epsilon1 = 0, the
+    controller is exactly LQR. With ``lqr_competes=False`` the learned model is returned."""
+    from pathlib import Path
+
+    from neurodob.controllers import make_controller
+    from neurodob.controllers.neurodob import NeuroDOBController
+    from neurodob.learning.train import save_checkpoint
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.plant import Plant
+
+    cfg = load_plant("default")
+    entry = str(Path(__file__).with_name("plugin_noisy_lqr.py")) + ":NoisyLQR"
+    ck = learn([load_road("map1")], load_driver(entry), cfg, tmp_path / "a",
+               LearnConfig(rounds=1, duration_s=30.0, recipes=("linear",)), seed=0, progress=False)
+    pl = ck["learn"]["plain_lqr"]
+    assert pl["returned"] and pl["validation_rmse_e_y_vs_driver_m"] < 1e-9
+    assert pl["validation_rmse_e_y_vs_driver_m"] < ck["learn"]["rounds"][0]["mean_rmse_e_y_vs_driver_m"]
+    assert ck["epsilon1_rad"] == 0.0 and ck["learn"]["model_path"].startswith("none (plain LQR")
+    path = save_checkpoint(ck, tmp_path / "m.pt")
+    plant = Plant(cfg, load_road("map2"))
+    a = rollout(NeuroDOBController.from_checkpoint(path, cfg), plant=plant, duration_s=10.0, seed=1, record_qpos=False)
+    b = rollout(make_controller("lqr", plant=cfg), plant=plant, duration_s=10.0, seed=1, record_qpos=False)
+    np.testing.assert_allclose(a.steer_cmd_rad, b.steer_cmd_rad, rtol=0, atol=1e-12)
+    off = learn([load_road("map1")], load_driver(entry), cfg, tmp_path / "b",
+                LearnConfig(rounds=1, duration_s=30.0, recipes=("linear",), lqr_competes=False), seed=0, progress=False)
+    assert off["learn"]["plain_lqr"] is None and off["epsilon1_rad"] > 0

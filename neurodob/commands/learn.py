@@ -174,6 +174,10 @@ def run(args) -> int:
         print(f"round {r['round']}: {r['rows']} rows, {r['mean_rmse_e_y_vs_driver_m']:.4f} m from the driver on "
               f"validation ({'kept' if r['kept'] else 'dropped: not better'}), local radius max "
               f"{ls['local_spectral_radius_max']:.4f}")
+    if info.get("plain_lqr"):
+        pl = info["plain_lqr"]
+        print(f"plain LQR: {pl['validation_rmse_e_y_vs_driver_m']:.4f} m from the driver on validation"
+              + (" -- closer than every learned model: the checkpoint is plain LQR (epsilon1 = 0)" if pl["returned"] else ""))
     print(f"wrote {args.out} (round {info['selected_round']} of {len(table)}, {args.method}, recipe {info['recipe']}: "
           f"{info['model_path']}{', history inputs' if info['history_inputs'] else ''}); rounds in {rounds_dir}")
     warn_local_stability(ckpt, args.out)

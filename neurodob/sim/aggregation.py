@@ -50,6 +50,11 @@ Rounds (``LearnConfig.rounds`` in all, at least 1)
 * A round is **kept** only if its model is closer to the driver on validation than the best so far;
   otherwise its data leave the aggregate and the next round starts again from the best model. The
   returned model is the best on validation, so it is never worse there than round 0.
+* **Plain LQR competes** (``LearnConfig.lqr_competes``, on by default): after the rounds, LQR alone
+  drives the validation roads; if it is closer to the driver than the best model, learning has not
+  helped for this driver, and the returned checkpoint says so: its ``epsilon1_rad`` is 0 (the
+  correction bounded to nothing, so the controller is exactly LQR), ``learn["model_path"]`` begins
+  with ``none (plain LQR``, and ``learn["plain_lqr"]`` holds both distances.
 
 Labelling: the driver in shadow is synchronised
 -----------------------------------------------
@@ -129,6 +134,7 @@ class LearnConfig(Checked):
     validation_roads: int = bounded(2, 1, 20)             # seeded family roads per training road (when none are given)
     recipes: tuple[str, ...] = tuple(RECIPES)             # candidate recipes, chosen on validation
     sync: bool = True                                     # synchronise the shadow driver to the applied command
+    lqr_competes: bool = True                             # plain LQR is a candidate too (module docstring)
 
     def _check(self):
         if not self.recipes:
@@ -272,12 +278,14 @@ class _Validator:
         self.quiet = {n: rollout(quiet, plant=p, duration_s=duration_s, seed=run_seed, record_qpos=False)
                       for n, p in self.plants.items()}
 
-    def __call__(self, ckpt_path) -> tuple[float, dict]:
-        """(mean e_y distance to the driver [m], per-road metrics) of the model at ``ckpt_path``."""
+    def __call__(self, ckpt_path, epsilon1_rad: float | None = None) -> tuple[float, dict]:
+        """(mean e_y distance to the driver [m], per-road metrics) of the model at ``ckpt_path``
+        (``epsilon1_rad = 0``: its correction bounded to nothing, i.e. plain LQR)."""
         per = {}
         for n, p in self.plants.items():
-            traj = rollout(NeuroDOBController.from_checkpoint(ckpt_path, self.plant), plant=p,
-                           duration_s=self.duration_s, seed=self.run_seed, record_qpos=False, sensors=self.sensors)
+            ctl = NeuroDOBController.from_checkpoint(ckpt_path, self.plant, epsilon1_rad=epsilon1_rad)
+            traj = rollout(ctl, plant=p, duration_s=self.duration_s, seed=self.run_seed, record_qpos=False,
+                           sensors=self.sensors)
             per[n] = _metrics(traj, self.quiet[n])
         d = [v["rmse_e_y_vs_driver_m"] for v in per.values()]
         dist = float(np.mean(d)) if all(math.isfinite(x) for x in d) else math.inf
@@ -406,9 +414,16 @@ def learn(roads: Sequence[Road], driver, plant: PlantConfig, rounds_dir: str | P
     tc = candidates[chosen]
     path_name = "linear" if not tc.hidden_sizes else f"mlp{tuple(tc.hidden_sizes)} on a linear path" \
         if tc.linear_skip else f"mlp{tuple(tc.hidden_sizes)}"
+    plain = None
+    if c.lqr_competes:
+        lqr_dist, lqr_per = validate(out / f"round{pick}.pt", epsilon1_rad=0.0)
+        plain = {"validation_rmse_e_y_vs_driver_m": lqr_dist, "validation": lqr_per, "returned": lqr_dist < best[0]}
+        if plain["returned"]:  # no learned model beats plain LQR on validation: return LQR (epsilon1 = 0)
+            result["epsilon1_rad"] = 0.0
+            path_name = f"none (plain LQR: closer to the driver on validation than the best {path_name} model)"
     result["learn"] = {"config": to_dict(c), "train_config": to_dict(tc), "recipe": chosen,
                        "model_path": path_name, "history_inputs": any("_ago_" in f for f in tc.features),
-                       "recipes": recipe_scores, "symmetry_test": symmetry, "roads": names,
+                       "recipes": recipe_scores, "plain_lqr": plain, "symmetry_test": symmetry, "roads": names,
                        "sensors": None if sensors is None else sensors.name, "validation_roads": val_names,
                        "driver": getattr(driver, "name", ""), "seed": seed, "rounds": table, "selected_round": pick,
                        "rounds_dir": str(out)}

@@ -117,7 +117,8 @@ def learn_job(job: LearnJob) -> dict:
     save_checkpoint(ck, job.out)
     data = sorted(str(p) for p in rounds_dir.glob("round*_*.npz"))
     return {"path": job.out, "selected_round": ck["learn"]["selected_round"], "data": data,
-            "recipe": ck["learn"]["recipe"], "validation_roads": ck["learn"]["validation_roads"],
+            "recipe": ck["learn"]["recipe"] + (" → plain LQR" if (ck["learn"].get("plain_lqr") or {}).get("returned") else ""),
+            "validation_roads": ck["learn"]["validation_roads"],
             "rounds": [{"round": r["round"], "rows": r["rows"],
                         "rmse_e_y_vs_driver_m": r["mean_rmse_e_y_vs_driver_m"]} for r in ck["learn"]["rounds"]],
             "training_states": _state_ranges(data)}
