@@ -45,6 +45,18 @@ def test_every_page_is_in_the_navigation():
         assert str(page.relative_to(DOCS)) in nav, page
 
 
+COMMAND = re.compile(r"`(neurodob [a-z]|python tools/|make reproduce|python tasks/)")
+
+
+def test_every_results_section_names_its_command():
+    """docs/results.md: each section's numbers come with the command (or tool) that printed them."""
+    sections = re.split(r"^## ", (DOCS / "results.md").read_text(), flags=re.M)[1:]
+    assert len(sections) >= 8
+    for section in sections:
+        if re.search(r"\d", section):
+            assert COMMAND.search(section), section.splitlines()[0]
+
+
 @pytest.mark.parametrize("page", PAGES)
 def test_the_python_on_the_page_runs(page, tmp_path, monkeypatch, capsys):
     code_blocks = [b for b in blocks(page) if b[0] == "python" or b[1]]
