@@ -118,3 +118,39 @@ def test_closed_loop_discussion_follows_the_numbers(quick_run):
     assert before[0] != after[0] and "for 0 of" in after[0]
     met = {t["target"]: t["met"] for t in targets(worse)}
     assert not any(v for k, v in met.items() if "rmse_e_y_vs_driver_m" in k)
+
+
+def test_the_reproductions_jobs_run_through_the_sensor_profile_they_name():
+    """--sensors reaches every closed-loop run: a job naming a profile is the rollout through it (and not the
+    true-state run); naming none is the true-state run."""
+    import numpy as np
+
+    from neurodob.controllers import make_controller
+    from neurodob.experiments.reproduce.closed_loop import DriveJob, drive_job
+    from neurodob.experiments.reproduce.jobs import EvalJob, eval_job
+    from neurodob.experiments.plants import plant_for
+    from neurodob.road.geometry import load_road
+    from neurodob.sensing import load_sensors
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.plant_config import load_plant
+
+    cfg = load_plant("default")
+    ref = rollout(make_controller("lqr-ff", plant=cfg), plant=plant_for(cfg, load_road("map1")), duration_s=5.0, seed=2,
+                  record_qpos=False, sensors=load_sensors("production"))
+    got = drive_job(DriveJob("map1", "default", 2, 5.0, "lqr-ff", sensors="production"))["trajectory"]
+    np.testing.assert_array_equal(got.steer_cmd_rad, ref.steer_cmd_rad)
+    true_state = drive_job(DriveJob("map1", "default", 2, 5.0, "lqr-ff"))["trajectory"]
+    assert np.max(np.abs(true_state.steer_cmd_rad - ref.steer_cmd_rad)) > 1e-4
+    ev = eval_job(EvalJob("case1", "map1", "lqr-ff", "default", "D0", 2, 5.0, sensors="production"))
+    assert ev.metrics["rmse_e_y_m"] == pytest.approx(float(np.sqrt(np.mean(ref.e_y_m ** 2))), rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--sensors", "fog"], "fog"),
+    (["--driver", "no_such_driver.py:Driver"], "no_such_driver.py"),
+])
+def test_bad_reproduce_sensors_or_driver_is_refused_before_any_work(tmp_path, capsys, argv, needle):
+    assert main(["reproduce", "--quick", *argv, "--out", str(tmp_path / "r")]) != 0
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "r").exists()

@@ -10,6 +10,23 @@ def configure(parser) -> None:
     parser.add_argument("--quick", action="store_true", help="short runs and few epochs (a smoke test, minutes -> seconds)")
     parser.add_argument("--plant", default="default", help="plant profile name or YAML file")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    parser.add_argument("--driver", default=None, metavar="D",
+                        help="the cases' driver (default D0): a profile, YAML file or plug-in FILE.py:Class")
+    parser.add_argument("--sensors", default=None, metavar="NAME|FILE",
+                        help="sensor profile every closed-loop run reads through (ideal, production, degraded or a "
+                             "YAML file; default: none, the true state as in the paper)")
+
+
+def _absolute_entry(name: str) -> str:
+    """A driver name as the workers can load it from any folder: a relative file path made absolute."""
+    from pathlib import Path
+
+    from neurodob.plugins import is_entry
+
+    if is_entry(name):
+        file, _, cls = name.rpartition(":")
+        return f"{Path(file).resolve()}:{cls}" if file.endswith(".py") else name
+    return str(Path(name).resolve()) if name.endswith((".yaml", ".yml")) else name
 
 
 def run(args) -> int:
@@ -28,6 +45,16 @@ def run(args) -> int:
     check_output(Path(args.out) / "report.md", what="--out")  # the folder must be writable before any work
     load_plant(args.plant)  # fail before any work on a bad plant
     kw = {"plant": args.plant, "workers": args.workers}
+    if args.driver is not None:
+        from neurodob.controllers.driver import load_driver
+
+        load_driver(args.driver)  # resolved here to fail early; the workers load it again by the same name
+        kw["driver"] = _absolute_entry(args.driver)
+    if args.sensors is not None:
+        from neurodob.sensing import load_sensors
+
+        load_sensors(args.sensors)
+        kw["sensors"] = args.sensors
     if args.quick:
         cfg = ReproduceConfig.quick_config(seeds=args.seeds or 1, **kw)
     else:

@@ -47,15 +47,18 @@ def tradeoff_job(job: dict) -> list[dict]:
     from neurodob.vehicle.plant import Plant
     from neurodob.vehicle.plant_config import load_plant
 
+    from neurodob.experiments.reproduce.jobs import sensors_of
+
     cfg = load_plant(job["plant"])
     plant = Plant(cfg, road=load_road(job["road"]))
+    sensors = sensors_of(job.get("sensors"))
     out = []
     for r in job["runs"]:
         kw = {"weights": r["weights"]} if r.get("weights") else {}
         ctrl = make_controller(r["name"], plant=cfg, model=r.get("model"),
                                driver=load_driver(r["driver"]) if r.get("driver") else None, **kw)
         m = trajectory_metrics(rollout(ctrl, plant=plant, duration_s=job["duration_s"], seed=job["seed"],
-                                       record_qpos=False))
+                                       record_qpos=False, sensors=sensors))
         out.append({**r, "rmse_e_y_m": m["rmse_e_y_m"], "rms_steer_rate_radps": m["rms_steer_rate_radps"],
                     "max_abs_e_y_m": m["max_abs_e_y_m"], "termination": m["termination"]})
     return out
@@ -63,7 +66,7 @@ def tradeoff_job(job: dict) -> list[dict]:
 
 def tradeoff_section(plant: str, models: dict, duration_s: float | None, workers=None,
                      progress: bool = True, road: str = "map1", seed: int = 0,
-                     e_y_max_m: tuple = TRADEOFF_E_Y_MAX_M) -> dict:
+                     e_y_max_m: tuple = TRADEOFF_E_Y_MAX_M, sensors: str | None = None) -> dict:
     """The trade-off runs (one job per curve, one for the points), in a fixed order. ``models``: NeuroDOB
     checkpoints by group, e.g. ``{"neurodob": [seed 0, seed 1, ...]}`` (each a point)."""
     from neurodob.controllers.lqr import LQRWeights
@@ -75,12 +78,14 @@ def tradeoff_section(plant: str, models: dict, duration_s: float | None, workers
         base = {"preview": PREVIEW_WEIGHTS, "preview-dob": PREVIEW_DOB_WEIGHTS}.get(name, LQRWeights())
         runs = [{"label": LABELS[name], "name": name, "curve": True, "e_y_max_m": v,
                  "weights": dataclasses.asdict(dataclasses.replace(base, e_y_max_m=v))} for v in e_y_max_m]
-        jobs.append({"plant": plant, "road": road, "duration_s": duration_s, "seed": seed, "runs": runs})
+        jobs.append({"plant": plant, "road": road, "duration_s": duration_s, "seed": seed, "runs": runs,
+                     "sensors": sensors})
     points = [{"label": LABELS["dob"], "name": "dob", "curve": False},
               {"label": LABELS["driver"], "name": "driver", "driver": "D0", "curve": False}]
     points += [{"label": LABELS.get(g, g), "name": "neurodob", "model": m, "curve": False, "training_seed": i}
                for g, paths in models.items() for i, m in enumerate(paths)]
-    jobs.append({"plant": plant, "road": road, "duration_s": duration_s, "seed": seed, "runs": points})
+    jobs.append({"plant": plant, "road": road, "duration_s": duration_s, "seed": seed, "runs": points,
+                 "sensors": sensors})
     rows = [r for part in parallel_map(tradeoff_job, jobs, workers, "trade-off", progress) for r in part]
     for r in rows:
         r.pop("weights", None)
@@ -171,20 +176,23 @@ def many_roads_job(job: dict) -> dict:
     from neurodob.vehicle.plant_config import load_plant
     from neurodob.tasks.lane_keeping import CROSSWIND
 
+    from neurodob.experiments.reproduce.jobs import sensors_of
+
     design = load_plant(job["plant"])
     plant = Plant(design.replace(**CROSSWIND), road=Road(job["spec"]))
+    sensors = sensors_of(job.get("sensors"))
     rows = []
     for group, name, model in job["controllers"]:
         ctrl = make_controller(name, plant=design, model=model)
         for s in job["noise_seeds"]:
-            m = trajectory_metrics(rollout(ctrl, plant=plant, seed=s, record_qpos=False))
+            m = trajectory_metrics(rollout(ctrl, plant=plant, seed=s, record_qpos=False, sensors=sensors))
             rows.append({"group": group, "model": model, "noise_seed": s, "rmse_e_y_m": m["rmse_e_y_m"],
                          "termination": m["termination"]})
     return {"family": job["family"], "index": job["index"], "road": job["spec"].name, "rows": rows}
 
 
 def many_roads_section(plant: str, models: dict, cfg: ManyRoadsConfig = ManyRoadsConfig(),
-                       workers=None, progress: bool = True) -> dict:
+                       workers=None, progress: bool = True, sensors: str | None = None) -> dict:
     """Run the comparison and compute the paired statistics (see the module doc); ``models``: NeuroDOB
     checkpoints by group (one per training seed), each group one row."""
     from neurodob.experiments.parallel import parallel_map
@@ -198,7 +206,7 @@ def many_roads_section(plant: str, models: dict, cfg: ManyRoadsConfig = ManyRoad
     for fam in cfg.families:
         for i, road in enumerate(family_roads(fam, cfg.roads_per_family, cfg.seed, cfg.road_length_m)):
             jobs.append({"family": fam, "index": i, "spec": road.spec, "plant": plant, "noise_seeds": noise,
-                         "controllers": entries})
+                         "controllers": entries, "sensors": sensors})
     results = parallel_map(many_roads_job, jobs, workers, "many roads", progress)
     groups = list(dict.fromkeys(g for g, _, _ in entries))
     sec = {"config": dataclasses.asdict(cfg), "noise_seeds": noise, "groups": groups,
@@ -365,9 +373,10 @@ def run_sections(c, models: dict, workers=None, progress: bool = True) -> dict:
     t0, c0 = time.perf_counter(), cpu()
     out = {"tradeoff": tradeoff_section(c.plant, models, 10.0 if c.quick else c.eval_duration_s, workers,
                                         progress, seed=c.base_seed,
-                                        e_y_max_m=(0.5, 0.2, 0.1) if c.quick else TRADEOFF_E_Y_MAX_M)}
+                                        e_y_max_m=(0.5, 0.2, 0.1) if c.quick else TRADEOFF_E_Y_MAX_M,
+                                        sensors=c.sensors)}
     t1, c1 = time.perf_counter(), cpu()
-    out["many_roads"] = many_roads_section(c.plant, models, mr_cfg, workers, progress)
+    out["many_roads"] = many_roads_section(c.plant, models, mr_cfg, workers, progress, sensors=c.sensors)
     t2, c2 = time.perf_counter(), cpu()
     # wall and CPU (this process and its finished workers) of each section: the reproduction's time budget
     out["baselines_timing_s"] = {"tradeoff_wall": t1 - t0, "tradeoff_cpu": c1 - c0,

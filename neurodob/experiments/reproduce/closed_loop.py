@@ -28,6 +28,7 @@ a discussion whose every sentence is computed from these numbers.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,7 @@ class LearnJob:
     rounds: int
     duration_s: float | None
     out: str
+    sensors: str | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,7 @@ class DriveJob:
     model: str | None = None
     driver: str | None = None
     quiet: bool = False
+    sensors: str | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,7 @@ def _state_ranges(paths) -> dict:
 def learn_job(job: LearnJob) -> dict:
     from neurodob.controllers.driver import load_driver
     from neurodob.experiments.plants import plant_for
+    from neurodob.experiments.reproduce.jobs import sensors_of
     from neurodob.learning.train import save_checkpoint
     from neurodob.sim.aggregation import LearnConfig, learn
 
@@ -113,7 +117,7 @@ def learn_job(job: LearnJob) -> dict:
     rounds_dir = Path(job.out).with_name(Path(job.out).name + ".rounds")
     ck = learn([road], load_driver(job.driver), cfg, rounds_dir,
                LearnConfig(rounds=job.rounds, duration_s=job.duration_s, recipes=_REPRO_RECIPES),
-               seed=job.seed, progress=False, plant_for=plant_for)
+               seed=job.seed, progress=False, plant_for=plant_for, sensors=sensors_of(job.sensors))
     save_checkpoint(ck, job.out)
     data = sorted(str(p) for p in rounds_dir.glob("round*_*.npz"))
     return {"path": job.out, "selected_round": ck["learn"]["selected_round"], "data": data,
@@ -128,6 +132,7 @@ def drive_job(job: DriveJob) -> dict:
     """Metrics and the trajectory (obs and commands, for the distances computed afterwards)."""
     from neurodob.controllers import load_driver, make_controller
     from neurodob.controllers.driver import make_driver
+    from neurodob.experiments.reproduce.jobs import sensors_of
     from neurodob.sim.rollout import rollout, trajectory_metrics
 
     cfg, _, plant = _cfg_road(job.plant, job.road)
@@ -136,7 +141,8 @@ def drive_job(job: DriveJob) -> dict:
         ctrl = ctrl.quiet() if job.quiet else ctrl
     else:
         ctrl = make_controller("neurodob" if job.kind == "model" else job.kind, plant=cfg, model=job.model)
-    traj = rollout(ctrl, plant=plant, duration_s=job.duration_s, seed=job.seed, record_qpos=False)
+    traj = rollout(ctrl, plant=plant, duration_s=job.duration_s, seed=job.seed, record_qpos=False,
+                   sensors=sensors_of(job.sensors))
     return {"job": job, "metrics": trajectory_metrics(traj), "trajectory": traj}
 
 
@@ -179,8 +185,10 @@ def _rounds(c) -> int:
 
 
 def ours_drivers(c) -> tuple:
-    """The drivers our learner imitates: the paper's personal drivers, then the other families'."""
-    return tuple(c.drivers) + tuple(d for d in c.family_drivers if d not in c.drivers)
+    """The drivers our learner imitates: the cases' driver (when it is not among them), the paper's personal
+    drivers, then the other families'."""
+    first = () if c.driver in c.drivers else (c.driver,)
+    return first + tuple(c.drivers) + tuple(d for d in c.family_drivers if d not in c.drivers and d != c.driver)
 
 
 def seeded_test_roads(c, out: Path) -> list[str]:
@@ -214,7 +222,7 @@ def learn_stage(c, seeds: list, workers=None, progress: bool = True, out: Path |
     out = Path(out or ".")
     keys = [(d, c.personal_train_road, s) for s in seeds for d in ours_drivers(c)] + [(c.driver, "map3", s) for s in seeds]
     jobs = [LearnJob(driver=d, road=r, plant=c.plant, seed=s, rounds=_rounds(c), duration_s=c.collect_duration_s,
-                     out=str(out / "models" / f"ours_{r}_{d}_s{s}.pt")) for d, r, s in keys]
+                     out=str(out / "models" / f"ours_{r}_{d}_s{s}.pt"), sensors=c.sensors) for d, r, s in keys]
     learned = dict(zip(keys, parallel_map(learn_job, jobs, workers, "learn", progress)))
     learned["timing_s"] = {"wall": time.perf_counter() - t0, "cpu": _cpu() - c0}
     return learned
@@ -242,31 +250,32 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
     D = list(ours_drivers(c))
     test_roads = seeded_test_roads(c, out or Path("."))
     T_test = c.closed_loop_test_road_duration_s
+    drive = functools.partial(DriveJob, sensors=c.sensors)  # every drive through the run's sensors
     djobs = []
     for s in seeds:
         for d in D:
-            djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=learned[(d, train_road, s)]["path"],
+            djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "model", model=learned[(d, train_road, s)]["path"],
                                   driver=d))
-            djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=True))
-            djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=False))
+            djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=True))
+            djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=False))
             if s == seeds[0] and d in paper_personal:
-                djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=paper_personal[d], driver=d))
+                djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "model", model=paper_personal[d], driver=d))
             for tr in test_roads:
-                djobs.append(DriveJob(tr, c.plant, s, T_test, "model", model=learned[(d, train_road, s)]["path"], driver=d))
-                djobs.append(DriveJob(tr, c.plant, s, T_test, "driver", driver=d, quiet=True))
-        djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "lqr"))
-        djobs += [DriveJob(tr, c.plant, s, T_test, "lqr") for tr in test_roads]
+                djobs.append(drive(tr, c.plant, s, T_test, "model", model=learned[(d, train_road, s)]["path"], driver=d))
+                djobs.append(drive(tr, c.plant, s, T_test, "driver", driver=d, quiet=True))
+        djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "lqr"))
+        djobs += [drive(tr, c.plant, s, T_test, "lqr") for tr in test_roads]
         # the cases, ours: Case 1 (map1 model on map1), Case 3 (map3 model on map2); Case 2 is the D0 drive above
-        djobs.append(DriveJob("map1", c.plant, s, c.eval_duration_s, "model", model=learned[(c.driver, "map1", s)]["path"],
+        djobs.append(drive("map1", c.plant, s, c.eval_duration_s, "model", model=learned[(c.driver, "map1", s)]["path"],
                               driver=c.driver))
-        djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=learned[(c.driver, "map3", s)]["path"],
+        djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "model", model=learned[(c.driver, "map3", s)]["path"],
                               driver=c.driver))
         # the paper's Case 3 models on their own training road and on the test road, and LQR+FF on map3
-        djobs.append(DriveJob("map3", c.plant, s, c.eval_duration_s, "model", model=models[("case", "map3", s)]["path"],
+        djobs.append(drive("map3", c.plant, s, c.eval_duration_s, "model", model=models[("case", "map3", s)]["path"],
                               driver=c.driver))
-        djobs.append(DriveJob(test_road, c.plant, s, c.eval_duration_s, "model", model=models[("case", "map3", s)]["path"],
+        djobs.append(drive(test_road, c.plant, s, c.eval_duration_s, "model", model=models[("case", "map3", s)]["path"],
                               driver=c.driver))
-        djobs.append(DriveJob("map3", c.plant, s, c.eval_duration_s, "lqr-ff"))
+        djobs.append(drive("map3", c.plant, s, c.eval_duration_s, "lqr-ff"))
     drives = parallel_map(drive_job, djobs, workers, "drive", progress)
 
     sjobs = [StabilityJob(paper_personal[d], (paths[(train_road, d)],), test_road, c.plant, seeds[0], c.eval_duration_s)

@@ -50,6 +50,9 @@ class ReproduceConfig:
     video_fps: int = 25
     workers: int | None = None
     quick: bool = False
+    # sensor profile every closed-loop run reads through (neurodob.sensing presets or a YAML path; resolved in
+    # each worker); None: the true state, as the paper's tables are made
+    sensors: str | None = None
 
     def __post_init__(self):
         check_range("--seeds", self.seeds, 1, 100)

@@ -17,6 +17,7 @@ class CollectJob:
     duration_s: float | None
     seed: int
     out: str
+    sensors: str | None = None
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,7 @@ class EvalJob:
     model: str | None = None
     shadow_drivers: tuple[str, ...] = ()
     keep: bool = False
+    sensors: str | None = None
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,15 @@ class PersonalJob:
     logs: tuple[str, ...]
 
 
+def sensors_of(name: str | None):
+    """The :class:`~neurodob.sensing.SensorConfig` a job's ``sensors`` names (None: the true state)."""
+    if name is None:
+        return None
+    from neurodob.sensing import load_sensors
+
+    return load_sensors(name)
+
+
 def _plant(plant: str, road: str):
     """The :class:`Plant` for a (plant profile, road name) pair, names resolved here, plant from the cache."""
     from neurodob.experiments.plants import plant_for
@@ -80,7 +91,8 @@ def collect_job(job: CollectJob) -> str:
     from neurodob.learning.dataset import save_dataset
     from neurodob.sim.collect import collect
 
-    cols, meta = collect(None, load_driver(job.driver), _plant(job.plant, job.road), job.duration_s, job.seed)
+    cols, meta = collect(None, load_driver(job.driver), _plant(job.plant, job.road), job.duration_s, job.seed,
+                         sensors=sensors_of(job.sensors))
     return str(save_dataset(job.out, cols, meta))
 
 
@@ -121,7 +133,7 @@ def eval_job(job: EvalJob) -> EvalResult:
     ctrl = _make(job.controller, plant.cfg, job.model, job.driver)
     shadow = {d: _make("driver", plant.cfg, None, d) for d in job.shadow_drivers}
     traj = rollout(ctrl, plant=plant, duration_s=job.duration_s, seed=job.seed, shadow=shadow,
-                   record_qpos=job.keep)
+                   record_qpos=job.keep, sensors=sensors_of(job.sensors))
     return EvalResult(job, trajectory_metrics(traj), traj if job.keep else None)
 
 

@@ -40,7 +40,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     for d in c.drivers:
         collect_jobs.setdefault((c.personal_train_road, d), c.personal_train_road)
         collect_jobs.setdefault((c.personal_test_road, d), c.personal_test_road)
-    jobs = [CollectJob(road=r, driver=d, plant=c.plant, duration_s=c.collect_duration_s, seed=c.base_seed,
+    jobs = [CollectJob(road=r, driver=d, plant=c.plant, duration_s=c.collect_duration_s, seed=c.base_seed, sensors=c.sensors,
                        out=str(out / "data" / f"{r}_{d}.npz")) for (r, d) in collect_jobs]
     paths = dict(zip(collect_jobs, parallel_map(collect_job, jobs, W, "collect", progress)))
     from neurodob.controllers.lqr import LQRDesign
@@ -94,7 +94,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
                     case=case, road=test_road, controller=name, plant=c.plant, driver=c.driver, seed=s,
                     duration_s=c.eval_duration_s,
                     model=models[("case", train_road, s)]["path"] if name == "neurodob" else None,
-                    shadow_drivers=(c.driver,), keep=s == seeds[0]))
+                    shadow_drivers=(c.driver,), keep=s == seeds[0], sensors=c.sensors))
     evals = parallel_map(eval_job, eval_jobs, W, "evaluate", progress)
     stages.update()
 

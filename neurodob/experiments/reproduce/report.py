@@ -25,7 +25,14 @@ def render_report(m: dict) -> str:
          f"Plant `{c['plant']}` (MuJoCo car, Magic Formula tyres, steering actuator with delay/lag/rate limit), "
          f"surrogate driver `{c['driver']}`, {n} seed(s) {m['seeds']}, "
          f"{'QUICK MODE (short runs, few epochs: numbers are not comparable with the paper) ' if c['quick'] else ''}"
-         f"wall time {m['wall_time_s']:.0f} s. Values are RMSE, mean ± standard deviation over seeds.", ""]
+         f"wall time {m['wall_time_s']:.0f} s. Values are RMSE, mean ± standard deviation over seeds.", "",
+         (f"Sensing: every closed-loop run read the car through the sensor profile `{c['sensors']}` "
+          "(neurodob.sensing: camera, IMU, speed and steering sensors with noise, latency and dropouts, and its "
+          "estimator); the drivers perceive the road themselves; every error is measured on the true state; the "
+          "local-linear checks use the true state."
+          if c.get("sensors") else
+          "Sensing: none -- every controller reads the exact state (the paper's setting; `--sensors` runs it "
+          "through a sensor profile)."), ""]
     # the paper's tables
     L += ["## Tables I–IV: LQR against LQR+NeuroDOB", "",
           "| case | train → test | state | LQR | NeuroDOB | change | paper LQR | paper NeuroDOB | paper change |",
