@@ -383,19 +383,24 @@ class Physics(mujoco.Physics):
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps: a whole number of control periods of the Plant."""
         plant = self.plant
-        n, rem = divmod(nstep, plant.n_substeps)
-        if rem or n < 1:
-            raise ValueError(f"lane_keeping physics steps whole control periods of {plant.n_substeps} "
-                             f"physics steps; got nstep={nstep}")
+        n = 1
+        if nstep != plant.n_substeps:   # not the usual one control period
+            n, rem = divmod(nstep, plant.n_substeps)
+            if rem or n < 1:
+                raise ValueError(f"lane_keeping physics steps whole control periods of {plant.n_substeps} "
+                                 f"physics steps; got nstep={nstep}")
         if self.termination_reason is not None:
             return
         try:
             u, acc = self._steer_cmd, self._accel_cmd
-            for _ in range(n):
-                if acc is None:
-                    plant.step(u)
-                else:
-                    plant.step(u, acc)
+            if n == 1 and acc is None:
+                plant.step(u)
+            else:
+                for _ in range(n):
+                    if acc is None:
+                        plant.step(u)
+                    else:
+                        plant.step(u, acc)
         except PlantDivergence as exc:
             self.termination_reason = f"diverged: {exc}"
             return
