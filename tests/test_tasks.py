@@ -43,11 +43,11 @@ class MinimalLQR:
 
 
 # ----------------------------------------------------------------------------- dm_env conformance
-def _conformance_case(domain, task, **kw):
+def _conformance_case(domain, task, suffix="", **kw):
     def make_object_under_test(self):
         return _load(domain, task, **kw)
 
-    name = "TestConformance_" + task + ("_longitudinal" if kw else "")
+    name = "TestConformance_" + task + (suffix or ("_longitudinal" if kw else ""))
     return type(name, (test_utils.EnvironmentTestMixin, unittest.TestCase),
                 {"make_object_under_test": make_object_under_test, "__doc__": f"dm_env API of {domain}/{task} {kw}"})
 
@@ -58,6 +58,10 @@ for _d, _t in tasks.ALL_TASKS:
 # the 2-D action of longitudinal control, in radians and normalised, on a flat and a 3-D road
 for _t in ("map2", "map2_normalised", "hilly", "random_road"):
     _case = _conformance_case("lane_keeping", _t, longitudinal_control=True)
+    globals()[_case.__name__] = _case
+# observations through the production sensors, with the preview controller's window (a new road per episode too)
+for _t in ("map2", "random_road"):
+    _case = _conformance_case("lane_keeping", _t, "_sensors_window", sensors="production", preview_window_steps=30)
     globals()[_case.__name__] = _case
 del _d, _t, _case
 
