@@ -88,7 +88,10 @@ def test_compiled_run_equals_the_python_run_bit_for_bit_over_60_s_with_gusts(nam
 
 
 @pytest.mark.parametrize("variant", [{}, {"mirror": True}, {"linear": True},
-                                     {"features": ("e_psi", "e_y", "speed", "delta_lqr", "e_psi_dot")}])
+                                     {"features": ("e_psi", "e_y", "speed", "delta_lqr", "e_psi_dot")},
+                                     {"features": ("e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr", "e_y_ago_0.1s",
+                                                   "e_psi_ago_0.05s", "delta_cmd_ago_0.02s", "delta_cmd_ago_0.1s",
+                                                   "curvature_ahead_0.5s", "curvature_ahead_1s")}])
 def test_compiled_neurodob_equals_the_python_run_bit_for_bit(variant, cfg, plant):
     ctrl = tiny_neurodob(cfg, **variant)
     a, b = both(ctrl, plant, duration_s=40.0, seed=5)
@@ -154,11 +157,11 @@ def test_plug_ins_and_what_the_kernel_does_not_cover_run_in_python(cfg, plant):
         rollout(mine, plant=plant, duration_s=1.0, kernel=True)
     lqr = make_controller("lqr", plant=cfg)
     assert compiled_reason(lqr, plant) is None
-    assert "shadow" in compiled_reason(lqr, plant, shadow={"d": lqr})
-    tr = rollout(lqr, plant=plant, duration_s=1.0, shadow={"again": make_controller("lqr", plant=cfg)})
+    assert "its own shadow" in compiled_reason(lqr, plant, shadow={"d": lqr})
+    tr = rollout(lqr, plant=plant, duration_s=1.0, shadow={"again": lqr})
     assert tr.info["step_kernel"] == "python"
     hist = tiny_neurodob(cfg, features=("e_y", "e_y_dot", "e_psi", "e_psi_dot", "delta_lqr", "e_y_ago_0.1s"))
-    assert "history" in compiled_reason(hist, plant)
+    assert compiled_reason(hist, plant) is None
     split = Plant(cfg, load_road("split_mu"))
     assert compiled_reason(lqr, split) is not None
 
@@ -167,3 +170,18 @@ def test_the_environment_variable_sends_runs_to_python(cfg, plant, monkeypatch):
     monkeypatch.setenv("NEURODOB_KERNEL", "0")
     tr = rollout(make_controller("lqr", plant=cfg), plant=plant, duration_s=1.0)
     assert tr.info["step_kernel"] == "python"
+
+
+def test_shadows_of_a_compiled_run_log_what_they_log_in_the_python_loop(cfg, plant):
+    def shadows():  # a driver (a Python controller with its own noise and arm) and a plug-in
+        return {"driver": make_controller("driver", plant=cfg, driver="D1"),
+                "mine": MyController(BicycleModel.from_plant(cfg))}
+    ctrl = make_controller("lqr-ff-dob", plant=cfg)
+    a = rollout(ctrl, plant=plant, kernel=False, duration_s=30.0, seed=8, shadow=shadows())
+    b = rollout(ctrl, plant=plant, kernel=True, duration_s=30.0, seed=8, shadow=shadows())
+    assert b.info["step_kernel"] == "compiled"
+    assert_identical(a, b)
+    assert set(a.shadow_steer_rad) == set(b.shadow_steer_rad) == {"driver", "mine"}
+    for name in a.shadow_steer_rad:
+        assert np.array_equal(a.shadow_steer_rad[name], b.shadow_steer_rad[name]), name
+    assert np.ptp(b.shadow_steer_rad["driver"]) > 1e-3

@@ -15,10 +15,11 @@ What it covers (:func:`compiled_reason` says why a run does not qualify; such a 
   on the ``c`` step path; no wheel spin, no speed profile, no 3-D road surface, no split friction;
 * controllers of the exact classes ``LQRController``, ``LQRFeedforwardController`` and ``PreviewController``
   (unscheduled), ``DOBController`` around any of them (``dob``, ``dob-known-curvature``, ``lqr-ff-dob``,
-  ``preview-dob``; unscheduled), and ``NeuroDOBController`` (unscheduled, whose features
-  are observation entries and ``delta_lqr``: the paper's network, with or without a linear skip path
-  or mirror symmetry); a subclass, a plug-in or an object whose ``step`` was replaced runs in Python;
-* runs without shadows, sensors or a longitudinal controller.
+  ``preview-dob``; unscheduled), and ``NeuroDOBController`` (unscheduled; every feature kind: observation
+  entries, ``delta_lqr``, curvature look-ahead, state and command history; with or without a linear skip
+  path or mirror symmetry); a subclass, a plug-in or an object whose ``step`` was replaced runs in Python;
+* runs without sensors or a longitudinal controller. Shadows (which never act) are stepped afterwards, in
+  Python, on the logged observations in the same order: their commands are what they would have been.
 
 Every kernel is compiled with ``cache=True`` (on disk, beside the module): the MuJoCo functions are
 called through their addresses passed in as integers (:func:`_call_md`), so nothing process-specific is
@@ -63,7 +64,8 @@ CP_K1, CP_K2, CP_K3, CP_K4, CP_C0, CP_C2 = range(6)
 CP_PHI1, CP_PHI3, CP_G1, CP_G3, CP_H1, CP_H3, CP_Q1, CP_Q3, CP_A, CP_CLIP = 6, 10, 14, 15, 16, 17, 18, 19, 20, 21
 CP_EPS, CP_BOUT = 6, 7
 CP_STEP_M = 22          # the preview window's spacing [m]
-N_CP = 23
+CP_T_LEN, CP_T_END = 23, 24   # NeuroDOB's curvature table: the road's length [m] and end curvature [1/m]
+N_CP = 25
 # controller integers CI (int64)
 CI_KIND, CI_NSTAGE, CI_LQR_POS, CI_PLAIN, CI_FWD, CI_NSRC, CI_DOB, CI_PREV_ROAD, CI_SRC = range(9)  # CI_SRC: (j, obs index) pairs
 # controller state CS (float64): DOB stages from CS_STAGES, its previous observation, d_raw, d_hat;
@@ -71,6 +73,15 @@ CI_KIND, CI_NSTAGE, CI_LQR_POS, CI_PLAIN, CI_FWD, CI_NSRC, CI_DOB, CI_PREV_ROAD,
 CS_HAS_PREV, CS_PREV, CS_D_RAW, CS_D_HAT, CS_STAGES = 0, 1, 7, 8, 9
 CS_NONFINITE, CS_LAST_C, CS_LAST_LQR = 0, 1, 2
 N_CS = 16
+# NeuroDOB's history and look-ahead HI (int64): flags and counts, then (j, state index, lag) triples,
+# (j, lag) pairs of the command history, the look-ahead features' input positions, the ring lengths
+HI_HAS, HI_NSTATE, HI_NCMD, HI_CMDLEN, HI_NAHEAD, HI_POS, HI_STARTED = range(7)
+MAX_HIST = 32
+HI_STATE = 8
+HI_CMD = HI_STATE + 3 * MAX_HIST
+HI_AHEAD = HI_CMD + 2 * MAX_HIST
+HI_RINGLEN = HI_AHEAD + MAX_HIST
+N_HI = HI_RINGLEN + 4
 
 
 # ------------------------------------------------------------------------------------------ MuJoCo by address
@@ -320,7 +331,8 @@ def _plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, pr
 
 
 @njit(cache=True)
-def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start):
+def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start,
+                HI, rings, cmd_ring, ahead_t, TS, TK, TDK):
     """The controller's ``step(obs)`` (kinds C_*), same arithmetic as its Python class."""
     kind = CI[CI_KIND]
     e_y, e_y_dot, e_psi, e_psi_dot = obs[S.E_Y], obs[S.E_Y_DOT], obs[S.E_PSI], obs[S.E_PSI_DOT]
@@ -332,6 +344,34 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr
         lp = CI[CI_LQR_POS]
         if lp >= 0:
             x[lp] = u
+        for k in range(HI[HI_NAHEAD]):   # CurvatureTable.at(s + v t)
+            sa = obs[S.S] + obs[S.SPEED] * ahead_t[k]
+            if sa >= CP[CP_T_LEN]:
+                kap = CP[CP_T_END]
+            elif sa <= 0.0:
+                kap = TK[0]
+            else:
+                jj = np.searchsorted(TS, sa, side="right") - 1
+                if jj > TS.shape[0] - 2:
+                    jj = TS.shape[0] - 2
+                kap = TK[jj] + TDK[jj] * (sa - TS[jj])
+            x[HI[HI_AHEAD + k]] = kap
+        has_hist = HI[HI_HAS] != 0
+        if has_hist:
+            if HI[HI_STARTED] == 0:   # the first observation fills the state rings, the command ring is zero
+                for i in range(4):
+                    for q in range(HI[HI_RINGLEN + i]):
+                        rings[i, q] = obs[S.E_Y + i]
+                for q in range(cmd_ring.shape[0]):
+                    cmd_ring[q] = 0.0
+                HI[HI_POS] = 0
+                HI[HI_STARTED] = 1
+            p = HI[HI_POS]
+            for k in range(HI[HI_NSTATE]):
+                si = HI[HI_STATE + 3 * k + 1]
+                x[HI[HI_STATE + 3 * k]] = rings[si, (p - HI[HI_STATE + 3 * k + 2]) % HI[HI_RINGLEN + si]]
+            for k in range(HI[HI_NCMD]):
+                x[HI[HI_CMD + 2 * k]] = cmd_ring[(p - HI[HI_CMD + 2 * k + 1]) % HI[HI_CMDLEN]]
         if CI[CI_PLAIN] != 0:
             total = u + e_y + e_y_dot + e_psi + e_psi_dot
         else:
@@ -359,7 +399,17 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr
                 dc = 0.0
         CS[CS_LAST_LQR] = u
         CS[CS_LAST_C] = dc
-        return u + dc
+        out = u + dc
+        if has_hist:   # this step's state and command become history
+            p = HI[HI_POS]
+            for i in range(4):
+                n_i = HI[HI_RINGLEN + i]
+                if n_i:
+                    rings[i, p % n_i] = obs[S.E_Y + i]
+            if HI[HI_CMDLEN]:
+                cmd_ring[p % HI[HI_CMDLEN]] = out
+            HI[HI_POS] = p + 1
+        return out
     fb = CP[CP_K1] * e_y + CP[CP_K2] * e_y_dot + CP[CP_K3] * e_psi + CP[CP_K4] * e_psi_dot
     if kind == C_LQR_FF:
         v = obs[S.SPEED]
@@ -405,7 +455,8 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr
 @njit(cache=True)
 def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn, prm, idx, st, PP, PX, buf,
              starts, signs, G, E, SS, K, DK, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z,
-             pk, pr_s, pr_k, pr_start, obs, obs_log, cmd_log, tyre_log, qpos_log):
+             pk, pr_s, pr_k, pr_start, HI, rings, cmd_ring, ahead_t, TS, TK, TDK,
+             obs, obs_log, cmd_log, tyre_log, qpos_log):
     """Up to ``n`` control steps of the lean runner's loop from the observation ``obs`` (already taken).
 
     Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_OFF (off road),
@@ -416,7 +467,8 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
     k = 0
     u = 0.0
     while k < n:
-        u = _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start)
+        u = _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr_s, pr_k, pr_start,
+                        HI, rings, cmd_ring, ahead_t, TS, TK, TDK)
         for j in range(obs.shape[0]):
             obs_log[k, j] = obs[j]
         cmd_log[k] = u
@@ -442,8 +494,8 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
 
 # ------------------------------------------------------------------------------------------ the Python side
 def _controller_spec(c):
-    """``(CI, CP, CS, net arrays, preview arrays, writer)`` for a compilable controller, or a string: why it is
-    not one. ``writer(CS)`` puts the kernel's controller state back into ``c`` after the run."""
+    """``(CI, CP, CS, net arrays, preview and history arrays, writer)`` for a compilable controller, or a string:
+    why it is not one. ``writer(CS)`` puts the kernel's controller state back into ``c`` after the run."""
     from neurodob.controllers.dob import DOBController
     from neurodob.controllers.lqr import LQRController, LQRFeedforwardController
     from neurodob.controllers.neurodob import NeuroDOBController
@@ -457,6 +509,7 @@ def _controller_spec(c):
     net = None
     z1 = np.zeros(1)
     prev = (z1, z1, z1, np.zeros(1, np.int64))
+    hist = (np.zeros(N_HI, np.int64), np.zeros((4, 1)), z1.copy(), z1.copy(), z1, z1, z1)
     bases = (LQRController, LQRFeedforwardController, PreviewController)
 
     def base_kind(base):
@@ -513,10 +566,14 @@ def _controller_spec(c):
     elif type(c) is NeuroDOBController:
         if c.schedule is not None:
             return "a speed-scheduled NeuroDOB is not compiled"
-        if c._ahead or c._has_hist:
-            return "NeuroDOB with look-ahead or history features is not compiled"
         if len(c._src) > 64:
             return "NeuroDOB with more than 64 observation features is not compiled"
+        if max(len(c._ahead), len(c._state_hist), len(c._cmd_hist)) > MAX_HIST:
+            return f"NeuroDOB with more than {MAX_HIST} look-ahead or history features of one kind is not compiled"
+        if c._ahead and c._table is None:
+            return "NeuroDOB's look-ahead features have no road (reset(road) first)"
+        *hist, (CP[CP_T_LEN], CP[CP_T_END]) = _history_spec(c)
+        hist = tuple(hist)
         kind = C_NEURODOB
         CP[CP_K1:CP_K4 + 1] = (c._k0, c._k1, c._k2, c._k3)
         CP[CP_EPS] = c.epsilon1_rad
@@ -532,15 +589,53 @@ def _controller_spec(c):
         net = (m._W, m._b, m._w_out, m._w_lin, mirror, m._x, m._xm, m._h, m._z)
         CS[CS_NONFINITE], CS[CS_LAST_C], CS[CS_LAST_LQR] = c.nonfinite_inputs, c.last_delta_c, c.last_delta_lqr
 
-        def writer(CS, c=c):
+        def writer(CS, c=c, hist=hist):
             c.nonfinite_inputs = int(CS[CS_NONFINITE])
             c.last_delta_c, c.last_delta_lqr = float(CS[CS_LAST_C]), float(CS[CS_LAST_LQR])
+            HI, rings, cmd_ring = hist[0], hist[1], hist[2]
+            if HI[HI_HAS] and HI[HI_STARTED]:
+                c._rings = {i: rings[i, :n].tolist() for i, n in c._ring_len.items()}
+                c._cmd_ring = cmd_ring[:c._cmd_len].tolist()
+                c._pos = int(HI[HI_POS])
     else:
         return f"controller {type(c).__name__} is not one of the compiled kinds"
     CI[CI_KIND] = kind
     if net is None:
         net = (np.zeros((0, 1, 1)), np.zeros((0, 1)), z1, z1, z1, z1, z1.copy(), z1.copy(), z1.copy())
-    return CI, CP, CS, net, prev, writer
+    return CI, CP, CS, net, prev + hist, writer
+
+
+def _history_spec(c):
+    """NeuroDOB's look-ahead and history as the kernel's arrays ``(HI, rings, cmd_ring, ahead_t, TS, TK, TDK)``
+    (its rings as they stand: a run may continue a history already started)."""
+    HI = np.zeros(N_HI, np.int64)
+    HI[HI_HAS] = 1 if c._has_hist else 0
+    HI[HI_NSTATE], HI[HI_NCMD], HI[HI_CMDLEN], HI[HI_NAHEAD] = len(c._state_hist), len(c._cmd_hist), c._cmd_len, len(c._ahead)
+    for k, (j, si, lag) in enumerate(c._state_hist):
+        HI[HI_STATE + 3 * k:HI_STATE + 3 * k + 3] = (j, si, lag)
+    for k, (j, lag) in enumerate(c._cmd_hist):
+        HI[HI_CMD + 2 * k:HI_CMD + 2 * k + 2] = (j, lag)
+    ahead_t = np.zeros(max(len(c._ahead), 1))
+    for k, (j, t) in enumerate(c._ahead):
+        HI[HI_AHEAD + k] = j
+        ahead_t[k] = t
+    for i, n in c._ring_len.items():
+        HI[HI_RINGLEN + i] = n
+    rings = np.zeros((4, max([1, *c._ring_len.values()])))
+    cmd_ring = np.zeros(max(c._cmd_len, 1))
+    if c._has_hist and c._rings is not None:
+        HI[HI_STARTED], HI[HI_POS] = 1, c._pos
+        for i, ring in c._rings.items():
+            rings[i, :len(ring)] = ring
+        cmd_ring[:c._cmd_len] = c._cmd_ring
+    if c._ahead:
+        t = c._table
+        TS, TK, TDK = np.array(t._S, float), np.array(t._K, float), np.array(t._DK, float)
+        length_end = (t._length, t._end)
+    else:
+        TS = TK = TDK = np.zeros(2)
+        length_end = (0.0, 0.0)
+    return HI, rings, cmd_ring, ahead_t, TS, TK, TDK, length_end
 
 
 def compiled_reason(controller, plant, shadow=(), sensors=None) -> str | None:
@@ -550,8 +645,8 @@ def compiled_reason(controller, plant, shadow=(), sensors=None) -> str | None:
 
     if (os.environ.get(KERNEL_ENV) or "").lower() in ("0", "python", "off"):
         return f"${KERNEL_ENV}={os.environ[KERNEL_ENV]}"
-    if shadow:
-        return "shadow controllers run in Python"
+    if any(sh is controller for sh in dict(shadow).values()):
+        return "the controller is its own shadow"
     if sensors is not None:
         return "sensors run in Python"
     if getattr(controller, "longitudinal", False):
@@ -595,7 +690,7 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
     from neurodob.road.geometry import _END_TOL_M
     from neurodob.vehicle.plant import PlantDivergence
 
-    CI, CP, CS, net, prev, write_ctrl = _controller_spec(controller)
+    CI, CP, CS, net, extra, write_ctrl = _controller_spec(controller)
     d, m = plant.data, plant.model
     ch, st_chain, sh, wind, aero, tr = plant._chassis_id, plant.steering, plant.speed_hold, plant.wind, plant.aero, plant.tracker
     PP = np.zeros(N_PP)
@@ -642,7 +737,8 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
     W, bb, w_out, w_lin, mirror, x, xm, h, z = net
     k, status, u = run_loop(n, ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, d.xmat, warn,
                             t.prm, t.idx, t.state, PP, PX, buf, starts, signs, G, E, SS, K, DK, CI, CP, CS,
-                            W, bb, w_out, w_lin, mirror, x, xm, h, z, *prev, obs, obs_log, cmd_log, tyre_log, qpos_log)
+                            W, bb, w_out, w_lin, mirror, x, xm, h, z, *extra, obs, obs_log, cmd_log, tyre_log,
+                            qpos_log)
     # the Python objects take the kernel's state: the plant and the controller continue as after a Python run
     plant.time_s = float(PX[PX_TIME])
     st_chain.output, st_chain._i, st_chain._buf = float(PX[PX_STEER_OUT]), int(PX[PX_STEER_I]), buf.tolist()

@@ -247,6 +247,12 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
             k, termination = run_compiled(controller, plant, n, preview_m, off_limit, obs, obs_log, cmd_log,
                                           tyre_log, qpos_log, record_qpos)
             n = k   # the Python loop below has nothing left to do
+            if sh_ctrls:   # shadows never act: stepped now on the observations they would have seen, in order
+                live = np.empty(S.N_OBS)
+                for i in range(k):
+                    live[:] = obs_log[i]
+                    for j in range(len(sh_ctrls)):
+                        sh_logs[j][i] = sh_ctrls[j].step(live)
         while k < n:
             if sense is not None:
                 sense(obs)
