@@ -23,7 +23,7 @@ def configure(parser) -> None:
     parser.add_argument("--model", action="append", default=None, metavar="FILE",
                         help="NeuroDOB checkpoint, repeatable (one neurodob column each)")
     parser.add_argument("--tasks", nargs="+", default=None, metavar="TAG|NAME",
-                        help="tags (paper, robustness, speed, generalisation, benchmarking) or task names "
+                        help="tags (paper, robustness, speed, generalisation, benchmarking, road3d, deterministic) or task names "
                              "(map2, lane_keeping/map2); default: every registered task")
     parser.add_argument("--episodes", type=int, default=3,
                         help="episodes per task and controller (default 3; 1 where the episode cannot differ)")
