@@ -97,6 +97,8 @@ def _render(tmp_path, env_over: dict, hook: str | None = None):
 @pytest.mark.parametrize("case, env, hook, fix", [
     ("bogus", {"MUJOCO_GL": "bogus"}, None, r"egl \(headless: libegl1\), osmesa \(software: libosmesa6\)"),
     ("glfw-no-display", {"MUJOCO_GL": "glfw"}, None, "no display.*MUJOCO_GL=egl \\(libegl1\\)"),
+    # a display is named (so MUJOCO_GL stays unset: GLFW, MuJoCo's default) but cannot be opened
+    ("display-unreachable", {"DISPLAY": ":97"}, None, "MUJOCO_GL unset or empty: glfw.*GLFW: .*:97.*MUJOCO_GL=egl"),
     ("no-egl-library", {"MUJOCO_GL": "egl"}, NO_EGL_HOOK, "libEGL\\) was not found; install the Debian package libegl1"),
     pytest.param("osmesa-missing", {"MUJOCO_GL": "osmesa"}, None,
                  "libOSMesa\\) was not found; install the Debian package libosmesa6",

@@ -402,11 +402,11 @@ def frame_indices(n_steps: int, control_timestep_s: float, fps: float, duration_
 # camera -> (metres behind, metres ahead of the followed car) in which the centreline and trails are drawn,
 # and the height of the view near the car [m] (top: 30 m up, fovy 45 deg; chase about 15 m from the road
 # ahead of the car, fovy 50 deg), from which the strips get _STRIP_PX pixels of width at any tile size
-_STRIP_WINDOW_M = {"chase": (15.0, 90.0), "rear": (15.0, 90.0), "side": (40.0, 40.0), "top": (25.0, 25.0)}
+_STRIP_WINDOW_M = {"chase": (15.0, 60.0), "rear": (15.0, 60.0), "side": (40.0, 40.0), "top": (25.0, 25.0)}
 _VIEW_HEIGHT_M = {"chase": 14.0, "rear": 9.0, "side": 10.0, "top": 24.9}
 _STRIP_PX = 2.5
 _CENTRE_SPACING_M = 0.5    # centreline strip segment length [m]
-_TRAIL_SPACING_M = 0.1     # shortest trail segment [m]
+_TRAIL_SPACING_M = 0.1     # shortest trail segment [m] (or three strip widths: about 7 px)
 _CENTRE_LIFT_M = 0.015     # above the road surface: over the asphalt and lane lines, under the trails
 _TRAIL_LIFT_M = 0.02       # car k's trail 4 mm above car k-1's
 
@@ -455,7 +455,7 @@ class _Strips:
                 else:
                     pts = np.column_stack([obs[:, S.X], obs[:, S.Y], np.full(len(obs), _TRAIL_LIFT_M + 0.004 * k)])
                 step = np.r_[0.0, np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)]
-                bins = np.floor(np.cumsum(step) / _TRAIL_SPACING_M)
+                bins = np.floor(np.cumsum(step) / max(_TRAIL_SPACING_M, 3.0 * self.width_m))
                 rows = np.flatnonzero(np.r_[True, np.diff(bins) > 0])
                 self.trails.append((rows, obs[rows, S.S], pts[rows]))
 
@@ -550,9 +550,8 @@ class EyChart:
 
         frame = np.array(frame, copy=True)
         box = frame[self.y0:self.y0 + self.h, self.x0:self.x0 + self.w]
-        box[:] = (0.15 * box + 0.85 * 18).astype(np.uint8)   # darkened, the scene still faintly behind
-        img = Image.fromarray(frame)
-        draw = ImageDraw.Draw(img)
+        img = Image.fromarray((0.15 * box + 0.85 * 18).astype(np.uint8))  # darkened, the scene faintly behind
+        draw = _OffsetDraw(ImageDraw.Draw(img), self.x0, self.y0)        # frame coordinates in the box
         font = _font(self.font_px)
         grey, white = (120, 120, 120), (235, 235, 235)
         mid = 0.5 * (self.py0 + self.py1)
@@ -578,7 +577,35 @@ class EyChart:
                 draw.ellipse([xk - 2, yk - 2, xk + 2, yk + 2], fill=LABEL_RGB[k])
         xn = self._x(t_now_s)
         draw.line([(xn, self.py0), (xn, self.py1)], fill=white)          # now
-        return np.asarray(img)
+        box[:] = np.asarray(img)
+        return frame
+
+
+class _OffsetDraw:
+    """A PIL ``ImageDraw`` of a crop, addressed in the whole frame's pixel coordinates."""
+
+    def __init__(self, draw, x0: int, y0: int):
+        self._d, self._x0, self._y0 = draw, x0, y0
+
+    def _xy(self, pts):
+        if pts and isinstance(pts[0], (tuple, list)):
+            return [(x - self._x0, y - self._y0) for x, y in pts]
+        return [v - (self._x0 if i % 2 == 0 else self._y0) for i, v in enumerate(pts)]
+
+    def line(self, pts, **kw):
+        self._d.line(self._xy(pts), **kw)
+
+    def rectangle(self, box, **kw):
+        self._d.rectangle(self._xy(box), **kw)
+
+    def ellipse(self, box, **kw):
+        self._d.ellipse(self._xy(box), **kw)
+
+    def text(self, xy, text, **kw):
+        self._d.text((xy[0] - self._x0, xy[1] - self._y0), text, **kw)
+
+    def textlength(self, text, **kw):
+        return self._d.textlength(text, **kw)
 
 
 def comparison_frames(trajectories, labels, model: mujoco.MjModel, camera: str = "chase", width: int = 640,
