@@ -597,3 +597,32 @@ def test_controller_policy_refuses_a_lateral_controller_on_a_longitudinal_task()
     env = _load("lane_keeping", "map2", longitudinal_control=True)
     with pytest.raises(InputError, match="commands no acceleration"):
         tasks.ControllerPolicy(env, MinimalLQR(env.physics.plant.cfg))
+
+
+@pytest.mark.parametrize("task,kw,steer", [
+    ("map2_normalised", {"time_limit": 1.0}, 0.0),                               # truncated by the time limit
+    ("map2", {"time_limit": 10.0}, 0.3),                                         # terminated: left the lane
+    ("hilly", {"time_limit": 1.0, "longitudinal_control": True, "preview_window_steps": 4}, 0.01),
+], ids=["time-limit", "left-lane", "longitudinal-window"])
+def test_gym_step_is_the_dm_control_step(task, kw, steer):
+    """The adapter steps the task's hooks itself (no observation dict): the same numbers as dm_control's step."""
+    from neurodob.tasks.gym_env import LaneKeepingGymEnv
+
+    g = LaneKeepingGymEnv(task, task_kwargs=kw)
+    d = tasks.load("lane_keeping", task, task_kwargs=kw)
+    obs, _ = g.reset(seed=8)
+    d.task._random = np.random.RandomState(8)
+    ts = d.reset()
+    np.testing.assert_array_equal(obs, np.concatenate(list(ts.observation.values())))
+    a = np.array([steer, 0.2] if kw.get("longitudinal_control") else [steer])
+    done = False
+    while not done:
+        obs, r, term, trunc, info = g.step(a)
+        ts = d.step(a)
+        np.testing.assert_array_equal(obs, np.concatenate(list(ts.observation.values())))
+        assert (r, term, trunc, info["discount"]) == (ts.reward, ts.last() and ts.discount == 0.0,
+                                                      ts.last() and ts.discount == 1.0, ts.discount)
+        done = term or trunc
+    assert ts.last()
+    assert g.dm_env.physics.termination_reason == d.physics.termination_reason
+    assert (term, g.dm_env.physics.termination_reason) == ((True, "left_lane") if steer == 0.3 else (False, None))

@@ -81,10 +81,33 @@ class LaneKeepingGymEnv(gym.Env):
         return self._obs(ts), self._info(ts)
 
     def step(self, action):
-        ts = self._env.step(np.asarray(action, np.float64).reshape(self.action_space.shape))
-        terminated = bool(ts.last() and ts.discount == 0.0)
-        truncated = bool(ts.last() and not terminated)
-        return self._obs(ts), float(ts.reward), terminated, truncated, self._info(ts)
+        env = self._env
+        action = np.asarray(action, np.float64).reshape(self.action_space.shape)
+        if env._reset_next_step:   # stepped past the end: dm_control's own step (it resets)
+            ts = env.step(action)
+            terminated = bool(ts.last() and ts.discount == 0.0)
+            truncated = bool(ts.last() and not terminated)
+            return self._obs(ts), float(ts.reward), terminated, truncated, self._info(ts)
+        # dm_control.rl.control.Environment.step, call for call, without building the observation dict (the
+        # flat vector is what the adapter returns) or the TimeStep; the environment's counters stay its own
+        task, physics = self._task, env.physics
+        task.before_step(action, physics)
+        physics.step(env._n_sub_steps)
+        task.after_step(physics)
+        reward = task.get_reward(physics)
+        obs = task.last_observation = task.observation_vector(physics)
+        env._step_count += 1
+        discount = 1.0 if env._step_count >= env._step_limit else task.get_termination(physics)
+        if discount is None:
+            return obs, float(reward), False, False, self._step_info(1.0)
+        env._reset_next_step = True
+        terminated = discount == 0.0
+        return obs, float(reward), terminated, not terminated, self._step_info(discount)
+
+    def _step_info(self, discount: float) -> dict:
+        ph = self._env.physics
+        return {"termination": ph.termination_reason, "time_s": ph.plant.time_s,
+                "discount": discount, "signals": self._task.signals_seen(ph)}
 
     def render(self):
         if self.render_mode != "rgb_array":
