@@ -5,6 +5,8 @@ docs_dir: docs
 site_dir: out/site
 strict: true
 use_directory_urls: false
+exclude_docs: |
+  *.py
 theme:
   name: material
   font: false          # no web fonts: the site reads offline
@@ -39,6 +41,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:            # the docstrings' own habits (name : description, Sphinx roles) as Markdown
+              - docs/griffe_numpydoc.py:NumpydocMarkdown
             docstring_style: numpy
             show_source: false
             show_root_heading: true

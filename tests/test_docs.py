@@ -80,3 +80,16 @@ def test_the_python_on_the_page_runs(page, tmp_path, monkeypatch, capsys):
         assert (tmp_path / "out" / "tutorial" / "cmp.mp4").stat().st_size > 0
     if page == "tutorials/driver_plugin.md":
         assert abs(namespace["traj"].e_y_m[-200:].mean() - 0.3) < 0.05   # the bias of my_driver.yaml
+
+
+def test_the_api_reference_reads_the_docstrings_habits(monkeypatch):
+    """docs/griffe_numpydoc.py: `name : description` parameter lines and Sphinx roles, as the site renders them."""
+    monkeypatch.syspath_prepend(str(DOCS))
+    from griffe_numpydoc import markdown
+
+    src = ("Drive it (:func:`~neurodob.sim.rollout.rollout`, :class:`Road`)::\n\n    code\n\n"
+           "Parameters\n----------\nroad : the :class:`~neurodob.road.geometry.Road`, or None\n"
+           "    on open ground.\nseed : int\n\nReturns\n-------\nTrajectory : the run")
+    assert markdown(src) == ("Drive it (`rollout`, `Road`):\n\n    code\n\n"
+                             "Parameters\n----------\nroad\n    the `Road`, or None\n    on open ground.\nseed\n    int\n\n"
+                             "Returns\n-------\nTrajectory : the run")
