@@ -276,3 +276,15 @@ def test_suite_jobs_of_older_suites_keep_their_ids_and_new_fields_change_them():
     sensed = suite_jobs([ControllerEntry("lqr")], [("lane_keeping", "map2")], 1, sensors="production")[0]
     drv = suite_jobs([ControllerEntry("driver")], [("lane_keeping", "map2")], 1, driver="D3")[0]
     assert sensed.inputs_sha256 and len({job.run_id, sensed.run_id, drv.run_id}) == 3
+
+
+def test_a_controllers_file_gives_a_plugin_its_parameters_in_the_suite(tmp_path, capsys):
+    f = tmp_path / "c.yaml"
+    f.write_text(json.dumps({"controllers": [{"name": STANLEY, "label": "stanley k=0.5", "options": {"k": 0.5}},
+                                             {"name": STANLEY, "label": "stanley k=4", "options": {"k": 4.0}}]}))
+    assert main(["suite", "--controllers", str(f), "--tasks", "map2_normalised", "--episodes", "1", "--time-limit", "6",
+                 "--out", str(tmp_path / "o"), "--quiet", "--json"]) == 0
+    rows = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["rows"]}
+    # a stiffer cross-track gain holds the line closer from the same random start
+    assert rows["stanley k=4"]["rmse_e_y_m"]["mean"] < rows["stanley k=0.5"]["rmse_e_y_m"]["mean"]
+    assert rows["stanley k=4"]["rms_steer_rate_radps"]["mean"] > rows["stanley k=0.5"]["rms_steer_rate_radps"]["mean"]
