@@ -150,3 +150,20 @@ def test_a_renderer_made_without_the_check_is_one_line_too(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == ("cannot render (MUJOCO_GL=egl): the EGL library (libEGL) was not found; "
                                    f"{gl.FIXES['egl']}")
+
+
+@pytest.mark.parametrize("display, expected", [(":0", "None"), ("", "egl")])
+def test_the_renderer_and_the_cli_apply_the_rule_not_a_default(display, expected):
+    code = ("import os, contextlib, io\n"
+            "import neurodob.sim.render\n"
+            "a = os.environ.get('MUJOCO_GL')\n"
+            "os.environ.pop('MUJOCO_GL', None)\n"
+            "from neurodob.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    main([])\n"
+            "print(a, os.environ.get('MUJOCO_GL'))\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    env.update(PYTHONPATH=str(ROOT), DISPLAY=display)
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == [expected, expected]
