@@ -11,9 +11,11 @@ from neurodob.tasks.gym_env import LaneKeepingGymEnv
 from neurodob.tasks.vector_env import LaneKeepingVectorEnv
 
 
-def _policy(obs: np.ndarray, k: int, i: int, scale: float) -> np.ndarray:
-    """A feedback law with a per-car, per-step wobble (so the cars' actions differ) [task units]."""
-    return np.array([(-0.3 * obs[0] - 1.2 * obs[2] + 0.02 * np.sin(0.05 * k + i)) * scale])
+def _policy(obs: np.ndarray, k: int, i: int, scale: float, accel: bool = False) -> np.ndarray:
+    """A feedback law with a per-car, per-step wobble (so the cars' actions differ) [task units]; with
+    ``accel`` a second entry, an acceleration command of +-0.3 [m/s^2]."""
+    u = (-0.3 * obs[0] - 1.2 * obs[2] + 0.02 * np.sin(0.05 * k + i)) * scale
+    return np.array([u, 0.3 * np.sin(0.1 * k)] if accel else [u])
 
 
 CASES = [
@@ -21,6 +23,8 @@ CASES = [
     pytest.param("random_road", {"time_limit": 1.0}, id="a-new-road-per-episode"),
     pytest.param("map2", {"time_limit": 1.2, "sensors": "production", "preview_window_steps": 5,
                           "random_start": True}, id="sensors-and-window"),
+    pytest.param("hilly", {"time_limit": 1.0, "longitudinal_control": True, "random_start": True},
+                 id="3d-road-acceleration-command"),
 ]
 
 
@@ -34,7 +38,8 @@ def test_vector_env_equals_single_envs_with_autoreset(task, kw):
     assert vec.single_observation_space == singles[0].observation_space
     assert vec.single_action_space == singles[0].action_space
     assert vec.observation_space.shape == (n,) + singles[0].observation_space.shape
-    assert vec.action_space.shape == (n, 1)
+    accel = kw.get("longitudinal_control", False)
+    assert vec.action_space.shape == (n, 2 if accel else 1)
 
     obs, _ = vec.reset(seed=seeds[0])           # car i: seed 11 + i
     ref = [env.reset(seed=s)[0] for env, s in zip(singles, seeds)]
@@ -42,7 +47,7 @@ def test_vector_env_equals_single_envs_with_autoreset(task, kw):
     done = [False] * n
     ends = 0
     for k in range(steps):
-        actions = np.array([_policy(obs[i], k, i, scale) for i in range(n)])
+        actions = np.array([_policy(obs[i], k, i, scale, accel) for i in range(n)])
         obs, rew, term, trunc, _ = vec.step(actions)
         for i, env in enumerate(singles):
             if done[i]:                          # NEXT_STEP autoreset: the action is ignored
