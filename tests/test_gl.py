@@ -17,15 +17,17 @@ from neurodob.errors import InputError
 ROOT = Path(__file__).resolve().parents[1]
 RENDER = ["render", "--road", "map1", "--controllers", "lqr", "--duration", "0.2", "--fps", "5",
           "--width", "32", "--height", "32"]
-# a Python start-up hook that makes every libEGL unloadable: a machine without the EGL library
-NO_EGL_HOOK = '''import ctypes
+# a Python start-up hook that makes a library unloadable: a machine without libEGL (or libOSMesa)
+NO_LIBRARY_HOOK = '''import ctypes
 _init = ctypes.CDLL.__init__
-def _refuse_egl(self, name, *args, **kwargs):
-    if name and "EGL" in str(name):
-        raise OSError(f"{name}: cannot open shared object file: No such file or directory")
+def _refuse(self, name, *args, **kwargs):
+    if name and "{lib}" in str(name):
+        raise OSError(f"{{name}}: cannot open shared object file: No such file or directory")
     _init(self, name, *args, **kwargs)
-ctypes.CDLL.__init__ = _refuse_egl
+ctypes.CDLL.__init__ = _refuse
 '''
+NO_EGL_HOOK = NO_LIBRARY_HOOK.format(lib="EGL")
+NO_OSMESA_HOOK = NO_LIBRARY_HOOK.format(lib="OSMesa")
 HAS_OSMESA = ctypes.util.find_library("OSMesa") is not None
 
 
@@ -100,9 +102,8 @@ def _render(tmp_path, env_over: dict, hook: str | None = None):
     # a display is named (so MUJOCO_GL stays unset: GLFW, MuJoCo's default) but cannot be opened
     ("display-unreachable", {"DISPLAY": ":97"}, None, "MUJOCO_GL unset or empty: glfw.*GLFW: .*:97.*MUJOCO_GL=egl"),
     ("no-egl-library", {"MUJOCO_GL": "egl"}, NO_EGL_HOOK, "libEGL\\) was not found; install the Debian package libegl1"),
-    pytest.param("osmesa-missing", {"MUJOCO_GL": "osmesa"}, None,
-                 "libOSMesa\\) was not found; install the Debian package libosmesa6",
-                 marks=pytest.mark.skipif(HAS_OSMESA, reason="libOSMesa is installed here")),
+    ("osmesa-missing", {"MUJOCO_GL": "osmesa"}, NO_OSMESA_HOOK,    # hidden where libosmesa6 is installed
+     "libOSMesa\\) was not found; install the Debian package libosmesa6"),
 ])
 def test_render_without_a_working_backend_fails_in_one_line_before_simulating(tmp_path, case, env, hook, fix):
     proc, wall_s, out = _render(tmp_path, env, hook)
