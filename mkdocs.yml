@@ -33,6 +33,8 @@ markdown_extensions:
       permalink: true
   - pymdownx.highlight
   - pymdownx.superfences
+hooks:
+  - docs/hooks.py      # tables taken from the code (the observation vector)
 plugins:
   - search
   - mkdocstrings:

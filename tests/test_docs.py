@@ -93,3 +93,18 @@ def test_the_api_reference_reads_the_docstrings_habits(monkeypatch):
     assert markdown(src) == ("Drive it (`rollout`, `Road`):\n\n    code\n\n"
                              "Parameters\n----------\nroad\n    the `Road`, or None\n    on open ground.\nseed\n    int\n\n"
                              "Returns\n-------\nTrajectory : the run")
+
+
+
+def test_the_observation_table_is_the_layout(monkeypatch):
+    """docs/hooks.py writes the observation vector's table from neurodob/signals.py: every signal in order."""
+    from neurodob import signals as S
+
+    monkeypatch.syspath_prepend(str(DOCS))
+    from hooks import MARKER, on_page_markdown
+
+    assert MARKER in (DOCS / "api.md").read_text()
+    rows = re.findall(r"^\| (\d+) \| `S\.(\w+)` \| `(\w+)` \| (.+) \|$", on_page_markdown(MARKER), flags=re.M)
+    assert [r[2] for r in rows] == list(S.OBS_NAMES)
+    assert all(getattr(S, const) == int(i) == S.OBS_INDEX[name] for i, const, name, _ in rows)
+    assert rows[0][3] == "lateral error of the CG from the lane centre, left positive [m]"
