@@ -326,6 +326,7 @@ class Physics(mujoco.Physics):
         self._scratch = np.zeros(S.N_OBS)
         self._vals = self._signals.tolist()   # the same signals as python floats (the accessors read them)
         self._n_steps = 0                     # control periods stepped since the episode began
+        self._half_width_m = None             # car_half_width_m of this plant's model, once asked
         self._steer_cmd = 0.0
         self._accel_cmd = None
         self._preview_m = _DEFAULT_PREVIEW_S * plant.cfg.speed.speed_mps
@@ -344,6 +345,7 @@ class Physics(mujoco.Physics):
         new._signals[:] = self._signals
         new._vals = list(self._vals)
         new._n_steps = self._n_steps
+        new._half_width_m = self._half_width_m   # the same car
         new._steer_cmd = self._steer_cmd
         new._accel_cmd = self._accel_cmd
         new._preview_m = self._preview_m
@@ -492,7 +494,9 @@ class Physics(mujoco.Physics):
 
     def lane_limit_m(self) -> float:
         """|e_y| beyond which the car's body crosses a lane line [m]."""
-        return 0.5 * self.plant.road.lane_width_m - car_half_width_m(self.model)
+        if self._half_width_m is None:   # 0.6 ms (a kinematics pass over the geoms): once per plant, not per episode
+            self._half_width_m = car_half_width_m(self.model)
+        return 0.5 * self.plant.road.lane_width_m - self._half_width_m
 
 
 def car_half_width_m(model) -> float:
