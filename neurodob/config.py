@@ -28,7 +28,15 @@ budget                         default         environment variable (value in Mi
 =============================  ==============  =========================================
 a dataset's arrays (``.npz``)  1024 MiB        ``NEURODOB_MAX_DATASET_MB``
 a checkpoint's data (``.pt``)  512 MiB         ``NEURODOB_MAX_CHECKPOINT_MB``
+a road's tables                1024 MiB        ``NEURODOB_MAX_ROAD_MB``
 =============================  ==============  =========================================
+
+A road's tables (its 0.1 m grid, the compiled code's packed arrays, the tracker's, and an ISO roughness
+field at the peak of its generation) are estimated from the road file alone
+(:func:`neurodob.road.geometry.road_table_bytes`: 450 bytes a grid node, 64 a roughness node, an upper
+bound of what they cost) and refused before anything is built: a flat road of the 200 km maximum takes
+about 860 MiB and is read; one with roughness (66 million roughness nodes, about 4.9 GiB) is refused in one
+line. Counts are bounded too: a road has at most 20 000 segments, a sweep at most 100 000 runs.
 
 JSON metadata (a dataset's ``metadata``, a sweep's result lines) is read by :func:`parse_json`, with
 the YAML reader's limits: at most :data:`MAX_YAML_BYTES` characters and
@@ -231,6 +239,13 @@ def _convert(value: Any, tp: Any, path: str) -> Any:
     raise ConfigError(f"unsupported field type {_type_name(tp)}", field=path)
 
 
+@functools.lru_cache(maxsize=None)
+def _init_fields(cls: type) -> tuple[dict, dict]:
+    """The type hints and the init fields of dataclass ``cls``, once per class (``get_type_hints`` took 1 ms
+    a call: a road of 100 000 segments took 100 s to read)."""
+    return typing.get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls) if f.init}
+
+
 def from_dict(cls: type, data: Mapping[str, Any], path: str = "") -> Any:
     """Build dataclass ``cls`` from ``data``; unknown keys, wrong types and missing required keys fail.
 
@@ -238,8 +253,7 @@ def from_dict(cls: type, data: Mapping[str, Any], path: str = "") -> Any:
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"expected a mapping, got {type(data).__name__}", field=path or None)
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints, fields = _init_fields(cls)
     prefix = f"{path}." if path else ""
     for key in data:
         if not isinstance(key, str):
@@ -375,14 +389,19 @@ def _build(text: str):
     stack: list[list] = []      # [container, anchor, size, pending key, key mark, key lines]
     anchors: dict[str, tuple] = {}   # name -> (value, expanded size); open containers have size None
     total = 0
+    aliased = [0, 0]            # aliases met, the values they expanded to
     docs = 0
     result = None
 
-    def add(value, size, mark):
+    def add(value, size, mark, new=None):
+        # ``size``: the nodes under ``value`` (itself included) for its parent's count; ``new``: those not yet
+        # counted in ``total`` (a closed list or mapping adds only itself: its items were counted as they came)
         nonlocal total, result
-        total += size
+        total += size if new is None else new
         if total > MAX_YAML_NODES:
-            raise _YamlRefused(f"more than {MAX_YAML_NODES} nodes after alias expansion (an alias bomb?)", mark)
+            how = f", {aliased[1]} of them from {aliased[0]} aliases" if aliased[0] else ""
+            raise _YamlRefused(f"more than {MAX_YAML_NODES} nodes (keys, values, lists{how}); a configuration file "
+                               f"holds at most {MAX_YAML_NODES} nodes after alias expansion", mark)
         if not stack:
             result = value
             return
@@ -433,13 +452,15 @@ def _build(text: str):
             container, anchor, size, *_ = stack.pop()
             if anchor is not None:
                 anchors[anchor] = (container, size)
-            add(container, size, mark)
+            add(container, size, mark, new=1)
         elif isinstance(ev, yaml.AliasEvent):
             if ev.anchor not in anchors:
                 raise _YamlRefused(f"alias *{ev.anchor[:40]} refers to no anchor", mark)
             value, size = anchors[ev.anchor]
             if size is None:
                 raise _YamlRefused(f"alias *{ev.anchor[:40]} refers to a list or mapping that contains it", mark)
+            aliased[0] += 1
+            aliased[1] += size
             add(value, size, mark)
     return result
 

@@ -79,17 +79,28 @@ from neurodob.seeding import seed_sequence
 __all__ = [
     "ROAD_DIR", "RoadSegment", "RoadSpec", "RoadRoughness", "Road", "FrenetTracker", "RoadGeneratorParams",
     "load_road", "load_road_spec", "builtin_road_names", "generate_road", "generate_road_spec",
-    "straight_road", "circle_road", "road_spec_to_yaml", "save_road_spec", "wrap_angle",
+    "straight_road", "circle_road", "road_spec_to_yaml", "save_road_spec", "wrap_angle", "MAX_ROAD_SEGMENTS",
+    "ROAD_BUDGET", "road_grid_nodes", "road_table_bytes", "check_road_budget",
 ]
 
 ROAD_DIR = DATA_DIR / "roads"
 DS_MAX_M = 0.1                      # dense grid spacing bound [m]
 MAX_ABS_CURVATURE_1PM = 1.0         # loader limit on |kappa| (radius >= 1 m) [1/m]
 MAX_ROAD_LENGTH_M = 200_000.0       # loader limit on the total length [m]
+MAX_ROAD_SEGMENTS = 20_000          # loader limit on the number of segments (20 000 take ~5 s to read and build)
+ROAD_BUDGET = (1024, "NEURODOB_MAX_ROAD_MB")   # the road's tables (grid, packed arrays, roughness) [MiB]
+# bytes per grid node of the road's tables, measured (tests/test_budgets.py): the Road's arrays while they are
+# built and after, the packed arrays of the compiled code, the tracker's lists and the copies a controller
+# or a speed profile takes
+_BYTES_PER_NODE = 450
+# bytes per roughness grid node at the peak of its generation (the FFT's spectrum and output, the field and
+# its packed copy)
+_BYTES_PER_ROUGHNESS_NODE = 64
 MAX_ABS_BANK_RAD = 0.6              # loader limit on |bank| (34 deg: steeper than banked test tracks' 33) [rad]
 MAX_ABS_GRADE = 0.35                # loader limit on |grade| (35 %: the steepest public streets)
 MAX_ABS_CROWN = 0.1                 # loader limit on |crown_slope| (10 %; paved roads use 1.5-2.5 %)
 _FRESNEL_U_MAX = 30.0               # beyond this the Fresnel form loses digits to cancellation
+_LIST_NODES_MAX = 200_001           # the tracker keeps Python lists of the grid up to this many nodes (20 km)
 _END_TOL_M = 1e-6                   # the tracker reports `done` within this of the end [m]
 _FRESNEL_SCALE_MAX_M = 1.0e4        # sqrt(pi/|dkappa|) bound for the same reason [m]
 
@@ -165,6 +176,9 @@ class RoadSpec(Checked):
     def _check(self):
         if len(self.segments) == 0:
             raise ConfigError("empty; a road needs at least one segment", field="segments")
+        if len(self.segments) > MAX_ROAD_SEGMENTS:
+            raise ConfigError(f"{len(self.segments)} segments is out of range; allowed at most {MAX_ROAD_SEGMENTS}",
+                              field="segments")
         total = sum(seg.length_m for seg in self.segments)
         if total > MAX_ROAD_LENGTH_M:
             raise ConfigError(f"total length {total:g} m is out of range; allowed (0, {MAX_ROAD_LENGTH_M:g}]",
@@ -203,8 +217,44 @@ class RoadSpec(Checked):
 def load_road_spec(path: str | os.PathLike) -> RoadSpec:
     """Read a road YAML file (strict: unknown keys, missing keys, bad values name file and field)."""
     p = Path(path)
-    return load_config_file(RoadSpec, p, "road", prepare=lambda d: {"name": p.stem, **d},
-                            empty_hint="; needs a 'segments' list")
+
+    def prepare(d):
+        segs = d.get("segments")
+        if isinstance(segs, list) and len(segs) > MAX_ROAD_SEGMENTS:   # counted before each one is built
+            raise ConfigError(f"{len(segs)} segments is out of range; allowed at most {MAX_ROAD_SEGMENTS}",
+                              field="segments")
+        return {"name": p.stem, **d}
+
+    return load_config_file(RoadSpec, p, "road", prepare=prepare, empty_hint="; needs a 'segments' list")
+
+
+def road_grid_nodes(spec: RoadSpec, ds_max_m: float = DS_MAX_M) -> int:
+    """The number of nodes of the road's dense grid (:class:`Road`), counted without building it."""
+    return 1 + sum(max(1, math.ceil(float(seg.length_m) / ds_max_m - 1e-9)) for seg in spec.segments)
+
+
+def road_table_bytes(spec: RoadSpec, ds_max_m: float = DS_MAX_M) -> int:
+    """An upper estimate of the memory [bytes] of the road's tables: the dense grid (with the packed arrays
+    of the compiled code and the tracker's) and the roughness field at the peak of its generation."""
+    total = road_grid_nodes(spec, ds_max_m) * _BYTES_PER_NODE
+    if spec.roughness is not None:
+        total += RoughnessField.grid_nodes(spec.roughness, spec.length_m) * _BYTES_PER_ROUGHNESS_NODE
+    return int(total)
+
+
+def check_road_budget(spec: RoadSpec, ds_max_m: float = DS_MAX_M) -> None:
+    """Refuse (one :class:`ConfigError` line) a road whose tables would exceed the road budget
+    (``NEURODOB_MAX_ROAD_MB``, default 1024 MiB), before anything is built."""
+    from neurodob.config import MiB, budget_bytes, budget_hint
+
+    need, limit = road_table_bytes(spec, ds_max_m), budget_bytes(ROAD_BUDGET)
+    if need <= limit:
+        return
+    what = f"{road_grid_nodes(spec, ds_max_m)} grid nodes over {spec.length_m:g} m"
+    if spec.roughness is not None:
+        what += f" and {RoughnessField.grid_nodes(spec.roughness, spec.length_m)} roughness nodes"
+    raise ConfigError(f"the road's tables ({what}) would take about {need / MiB:.0f} MiB; "
+                      f"{budget_hint(ROAD_BUDGET)}", field="segments")
 
 
 def road_spec_to_yaml(spec: RoadSpec, header: str = "") -> str:
@@ -312,6 +362,7 @@ class Road:
 
     def __init__(self, spec: RoadSpec, ds_max_m: float = DS_MAX_M):
         check_range("ds_max_m", ds_max_m, 1e-3, 1.0)
+        check_road_budget(spec, ds_max_m)
         self.spec = spec
         self.name = spec.name
         self.lane_width_m = float(spec.lane_width_m)
@@ -558,18 +609,22 @@ class FrenetTracker:
         check_range("window_m", window_m, 0.1, 1000.0)
         self.road = road
         self.window_m = float(window_m)
-        self._S = road.s_m.tolist()
-        self._K = road.curvature_1pm.tolist()
-        self._DK = road.dcurvature_1pm2.tolist()
-        self._H = np.diff(road.s_m).tolist()
-        self._last = len(self._S) - 2
+        self._k0 = float(road.curvature_1pm[0])
+        self._last = len(road.s_m) - 2
+        # curvature look-ups: Python lists and bisect on a road of up to 20 km (0.3 us faster a call than the
+        # compiled search), the compiled search on the grid beyond (the lists cost 96 bytes a node)
+        self._S = road.s_m.tolist() if len(road.s_m) <= _LIST_NODES_MAX else None
+        if self._S is not None:
+            self._K = road.curvature_1pm.tolist()
+            self._DK = road.dcurvature_1pm2.tolist()
         # the same grid as float64 arrays for the compiled projection (surface.project_2d): one row per node / interval
         from neurodob.road import surface
 
         self._project, self._centre_at, self._frenet_3d = surface.project_2d, surface._centre_at, surface.frenet_3d
+        self._node_at, self._curvature_2d = surface.node_at, surface.curvature_2d
         packed = road.packed
         self._G, self._E = packed.G, packed.E
-        self._max_steps = int(self.window_m / max(self._H)) + 2   # grid intervals walked per update at most
+        self._max_steps = int(self.window_m / float(np.max(self._E[:, 3]))) + 2   # grid intervals walked per update at most
         self._length = road.length_m
         self._packed = None if road.is_flat else packed
         self._out3 = np.zeros(9)
@@ -578,7 +633,10 @@ class FrenetTracker:
     def reset(self, s0_m: float = 0.0) -> None:
         """Start tracking near arc length ``s0_m`` [m]."""
         s0 = min(max(float(s0_m), 0.0), self._length)
-        self._i = min(max(bisect.bisect_right(self._S, s0) - 1, 0), self._last)
+        if self._S is not None:
+            self._i = min(max(bisect.bisect_right(self._S, s0) - 1, 0), self._last)
+        else:
+            self._i = int(self._node_at(self._G, s0, self._last))
         self.s_m = s0
         self.curvature_1pm = self.road.curvature_at(s0)
         self.e_y_m = 0.0
@@ -641,7 +699,9 @@ class FrenetTracker:
         if s >= self._length:
             return self.road.curvature_end_1pm
         if s <= 0.0:
-            return self._K[0]
+            return self._k0
+        if self._S is None:
+            return self._curvature_2d(self._G, s, self._last)
         j = bisect.bisect_right(self._S, s) - 1
         if j > self._last:
             j = self._last
@@ -836,4 +896,8 @@ def load_road(spec: "str | os.PathLike | RoadSpec | Road") -> Road:
     path = resolve_named_file(text, ROAD_DIR, "road")
     if path.parent.resolve() == ROAD_DIR.resolve() and path.stem in builtin_road_names():
         return _builtin_road(path.stem)
-    return Road(load_road_spec(path))
+    road_spec = load_road_spec(path)
+    try:
+        return Road(road_spec)
+    except ConfigError as exc:   # the budget: name the file
+        raise exc.in_file(path) from None

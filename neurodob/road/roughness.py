@@ -109,11 +109,22 @@ class RoughnessField:
     ``height_m`` (n_l x n_s, read-only) holds the grid; :meth:`height` evaluates it bilinearly.
     """
 
+    @staticmethod
+    def grid_shape(params: RoadRoughness, length_m: float) -> tuple[int, int]:
+        """``(n_s, n_l)``: the grid's nodes along and across the road."""
+        ds, dl, hw = params.spacing_m, params.lateral_spacing_m, params.half_width_m
+        return int(math.ceil(length_m / ds - 1e-9)) + 1, int(round(2.0 * hw / dl)) + 1
+
+    @staticmethod
+    def grid_nodes(params: RoadRoughness, length_m: float) -> int:
+        """The number of grid nodes (the road budget counts them before the field is generated)."""
+        n_s, n_l = RoughnessField.grid_shape(params, length_m)
+        return n_s * n_l
+
     def __init__(self, params: RoadRoughness, length_m: float):
         self.params = params
-        ds, dl, hw = params.spacing_m, params.lateral_spacing_m, params.half_width_m
-        n_s = int(math.ceil(length_m / ds - 1e-9)) + 1
-        n_l = int(round(2.0 * hw / dl)) + 1
+        ds, dl = params.spacing_m, params.lateral_spacing_m
+        n_s, n_l = self.grid_shape(params, length_m)
         self.spacing_m, self.lateral_spacing_m = ds, dl
         self.l0_m = -0.5 * (n_l - 1) * dl
         m_s = n_s + (n_s % 2)              # even FFT length >= the grid
@@ -127,10 +138,20 @@ class RoughnessField:
         weight = (nn[None, :] ** 2 + m[:, None] ** 2) ** (-(w + 1.0) / 2.0)
         weight /= weight.sum(axis=0, keepdims=True)
         dn = 1.0 / (m_s * ds)
-        amp = np.sqrt(2.0 * iso_psd_m3(nn, params.coefficient_m3, w) * dn * weight) * band[None, :]
-        phase = rng.uniform(0.0, 2.0 * math.pi, size=amp.shape)
-        spec = 0.5 * m_s * m_l * amp * np.exp(1j * phase)
+        # in place, one array at a time (the same numbers as the plain expressions: each product has the
+        # same two factors): amp = sqrt(2 G_d dn weight) band, spec = (m_s m_l / 2) amp exp(i phase)
+        amp = weight
+        amp *= (2.0 * iso_psd_m3(nn, params.coefficient_m3, w) * dn)[None, :]
+        np.sqrt(amp, out=amp)
+        amp *= band[None, :]
+        spec = rng.uniform(0.0, 2.0 * math.pi, size=amp.shape).astype(complex)
+        spec *= 1j
+        np.exp(spec, out=spec)
+        amp *= 0.5 * m_s * m_l
+        spec *= amp
+        del amp, weight
         z = np.fft.irfft2(spec, s=(m_l, m_s))[:n_l, :n_s]
+        del spec
         self.height_m = np.ascontiguousarray(z)
         self.height_m.flags.writeable = False
         self.n_s, self.n_l = n_s, n_l

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["pack_road", "PackedRoad", "project_2d", "surface_under", "frenet_3d", "place_contact_planes", "in_plane_axes",
+__all__ = ["pack_road", "PackedRoad", "project_2d", "node_at", "curvature_2d", "surface_under", "frenet_3d", "place_contact_planes", "in_plane_axes",
            "add_surface_to_spec", "CONTACT_PREFIX", "GROUND_CLEARANCE_M"]
 
 CONTACT_PREFIX = "road_contact_"   # mocap bodies and plane geoms of the contact planes
@@ -53,6 +53,32 @@ def _centre_at(G, i, u):
     c1, s1 = math.cos(p1), math.sin(p1)
     f = u / 6.0
     return (G[i, 1] + f * (G[i, 6] + 4.0 * cm + c1), G[i, 2] + f * (G[i, 7] + 4.0 * sm + s1), p1, c1, s1, k + c * u)
+
+
+@njit(cache=True)
+def node_at(G, s, last):
+    """The grid node ``j`` at or before station ``s`` (``bisect_right(G[:, 0], s) - 1``, clamped to
+    ``[0, last]``): a binary search on the grid's stations, no per-road list."""
+    lo, hi = 0, G.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if s < G[mid, 0]:
+            hi = mid
+        else:
+            lo = mid + 1
+    j = lo - 1
+    if j < 0:
+        j = 0
+    elif j > last:
+        j = last
+    return j
+
+
+@njit(cache=True)
+def curvature_2d(G, s, last):
+    """Plan curvature at station ``s`` inside the road (the tracker clamps the ends): linear on each interval."""
+    j = node_at(G, s, last)
+    return G[j, 4] + G[j, 5] * (s - G[j, 0])
 
 
 @njit(cache=True)

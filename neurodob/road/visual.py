@@ -12,6 +12,10 @@ the mesh follows the cross section instead of cutting under the crown. On a 3-D 
 follows the same surface from the asphalt edges out to ``verge_m`` either side (the scene's ground
 plane then lies below the lowest point of the road; see :func:`neurodob.road.surface.add_surface_to_spec`).
 
+The meshes have at most :data:`MAX_VISUAL_VERTICES` vertices: past that (a flat road longer than 10 km,
+a rough one longer than about 2 km) the cross sections are spaced further apart, evenly, so the visuals of a
+200 km road cost what a 10 km road's do (MuJoCo's compile of its 400 000 sections took 1.4 GB and 8 s; the
+built-in roads are below the bound and unchanged).
 Long roads are split into chunks of at most ``max_sections`` cross sections per mesh; geoms are
 named ``road_asphalt_<k>``, ``road_line_left_<k>``, ``road_line_right_<k>``, ``road_verge_left_<k>``,
 ``road_verge_right_<k>`` and (dashed centre line, optional) ``road_line_center_<k>``.
@@ -20,18 +24,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["add_road_to_spec", "ASPHALT_RGBA", "LINE_RGBA", "VERGE_RGBA"]
+__all__ = ["add_road_to_spec", "ASPHALT_RGBA", "LINE_RGBA", "VERGE_RGBA", "MAX_VISUAL_VERTICES"]
 
 ASPHALT_RGBA = (0.22, 0.22, 0.24, 1.0)
 LINE_RGBA = (0.95, 0.95, 0.92, 1.0)
 VERGE_RGBA = (0.30, 0.42, 0.26, 1.0)
+MAX_VISUAL_VERTICES = 120_000       # vertices of the road's meshes at most (a flat road: 10 km at 0.5 m)
 
 
-def _stations(road, spacing_m: float) -> np.ndarray:
+def _stations(road, spacing_m: float, columns: int = 1) -> np.ndarray:
     """Arc lengths for the cross sections, evenly spaced at most ``spacing_m`` apart (chord error < 1 mm
-    for |kappa| <= 0.03 1/m at 0.5 m)."""
+    for |kappa| <= 0.03 1/m at 0.5 m), and no more than :data:`MAX_VISUAL_VERTICES` vertices in all for
+    ``columns`` vertex columns per section: a longer road's visuals are coarser, so its meshes cost what a
+    shorter road's cost."""
     n = max(2, int(np.ceil(road.length_m / spacing_m)) + 1)
-    return np.linspace(0.0, road.length_m, n)
+    return np.linspace(0.0, road.length_m, min(n, max(2, MAX_VISUAL_VERTICES // max(1, int(columns)))))
 
 
 def _columns(right_m: float, left_m: float, breaks=(), spacing_m: float | None = None) -> np.ndarray:
@@ -128,7 +135,7 @@ def add_road_to_spec(spec, road, z_m: float = 0.0, *, shoulder_m: float = 0.5, l
         bands += [("road_verge_left", _columns(edge, max(verge_m, edge + 1.0), (road.crown_line_m,), vs), z_m, VERGE_RGBA),
                   ("road_verge_right", _columns(-max(verge_m, edge + 1.0), -edge, (road.crown_line_m,), vs), z_m,
                    VERGE_RGBA)]
-    s_all = _stations(road, spacing_m)
+    s_all = _stations(road, spacing_m, sum(len(cols) for _, cols, _, _ in bands))
     names: list[str] = []
     # chunks share their boundary station so the strips join without gaps
     step = max(2, int(max_sections)) - 1

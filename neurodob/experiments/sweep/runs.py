@@ -133,9 +133,15 @@ def _input_digest(road: str, plant: str, driver: str | None, model: str | None, 
     return h.hexdigest()
 
 
+MAX_SWEEP_RUNS = 100_000   # a sweep's plan at most (a million runs took over 60 s to plan, before any output)
+
+
 def expand(cfg: SweepConfig) -> list[RunSpec]:
     """The runs of ``cfg`` in a fixed order (roads outermost, seeds innermost); call :func:`validate`
-    first (the input files must exist)."""
+    first (the input files must exist). More than :data:`MAX_SWEEP_RUNS` runs is one ConfigError line."""
+    if cfg.n_runs > MAX_SWEEP_RUNS:   # counted from the axes' lengths, before anything is built
+        raise ConfigError(f"the sweep expands to {cfg.n_runs} runs; allowed at most {MAX_SWEEP_RUNS} "
+                          "(split it into several sweeps)", subject="config")
     out = []
     drivers = cfg.drivers or (None,)
     digests: dict = {}
