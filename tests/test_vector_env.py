@@ -104,3 +104,12 @@ def test_bad_action_shape_is_one_line():
     with pytest.raises(InputError, match=r"actions must have shape \(2, 1\)"):
         vec.step(np.zeros(3))
     vec.step(np.zeros(2))   # (N,) for a one-entry action is that shape
+
+
+def test_measure_overhead_reports_both_costs_per_car_step():
+    """The bench's measurement (no speed assert here: speed lives in the bench)."""
+    from neurodob.tasks.vector_env import measure_overhead
+
+    m = measure_overhead(num_envs=2, chunk_steps=2, repeats=1)
+    assert m["num_envs"] == 2 and m["vector_us"] > 0.0 and m["plant_us"] > 0.0
+    assert m["overhead_ratio"] == m["vector_us"] / m["plant_us"]

@@ -59,7 +59,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     raise ImportError("neurodob.tasks.vector_env needs gymnasium: pip install -e '.[gym]' in the neurodob clone") \
         from exc
 
-__all__ = ["LaneKeepingVectorEnv", "MAX_NUM_ENVS"]
+__all__ = ["LaneKeepingVectorEnv", "MAX_NUM_ENVS", "measure_overhead"]
 
 MAX_NUM_ENVS = 4096   # cars in one process
 
@@ -283,3 +283,48 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
     def close_extras(self, **kwargs) -> None:
         """Drop the cars (Gymnasium's ``close`` calls this once)."""
         self.physics, self.tasks, self._cars, self._lean_cars, self._rows = [], [], [], [], []
+
+
+def measure_overhead(num_envs: int = 64, task_name: str = "map2", chunk_steps: int = 20, repeats: int = 5,
+                     timer=None) -> dict:
+    """The vector env's cost per car-step against the bare plant: ``repeats`` alternating chunks of
+    ``chunk_steps`` batched steps of :meth:`LaneKeepingVectorEnv.step_arrays` and of ``Plant.step`` +
+    ``Plant.observation`` on the same N plants, under a proportional steering law (numpy, once per batch).
+
+    Returns ``vector_us`` and ``plant_us`` (the median per car-step [us]), their ``*_spread_us`` (max - min
+    over the repeats) and ``overhead_ratio`` (the ratio of the medians). ``timer`` defaults to
+    ``time.thread_time`` (this thread's CPU time: the least disturbed by other processes on a shared machine).
+    """
+    import statistics
+    import time
+
+    timer = timer or time.thread_time
+    vec = LaneKeepingVectorEnv(task_name, num_envs=num_envs, task_kwargs={"random": 0})
+    obs, _ = vec.reset(seed=0)
+    plants = [p.plant for p in vec.physics]
+    sig = [p.signals() for p in vec.physics]
+    n = vec.num_envs
+
+    def vector():
+        nonlocal obs
+        t = timer()
+        for _ in range(chunk_steps):
+            obs = vec.step_arrays(-0.2 * obs[:, 0:1] - 1.0 * obs[:, 2:3])[0]
+        return (timer() - t) / (chunk_steps * n)
+
+    def bare():
+        t = timer()
+        for _ in range(chunk_steps):
+            for plant, o in zip(plants, sig):
+                plant.step(-0.2 * o[0] - 1.0 * o[2])
+                plant.observation(o)
+        return (timer() - t) / (chunk_steps * n)
+
+    vector(), bare()    # warm
+    v, b = [], []
+    for _ in range(repeats):
+        v.append(vector())
+        b.append(bare())
+    vm, bm = statistics.median(v), statistics.median(b)
+    return {"num_envs": n, "vector_us": vm * 1e6, "plant_us": bm * 1e6, "vector_spread_us": (max(v) - min(v)) * 1e6,
+            "plant_spread_us": (max(b) - min(b)) * 1e6, "overhead_ratio": vm / bm}
