@@ -112,4 +112,4 @@ def test_measure_overhead_reports_both_costs_per_car_step():
 
     m = measure_overhead(num_envs=2, chunk_steps=2, repeats=1)
     assert m["num_envs"] == 2 and m["vector_us"] > 0.0 and m["plant_us"] > 0.0
-    assert m["overhead_ratio"] == m["vector_us"] / m["plant_us"]
+    assert m["overhead_ratio"] == pytest.approx(m["vector_us"] / m["plant_us"], rel=1e-12)
