@@ -49,13 +49,33 @@ def tiny_neurodob(cfg, seed=0, mirror=False, linear=False, features=("e_y", "e_y
     return NeuroDOBController(net, LQRController(model).K, epsilon1_rad=0.01, ts_s=model.ts_s)
 
 
+_PYTHON_TWINS: dict = {}
+
+
+def python_twin(plant):
+    """The same plant on the Python step path: every part of its step and observation is Python code
+    (MuJoCo through its Python bindings), the reference the compiled code must equal."""
+    key = id(plant)
+    if key not in _PYTHON_TWINS:
+        _PYTHON_TWINS[key] = (plant, Plant(plant.cfg, plant.road, step_path="python"))
+    twin = _PYTHON_TWINS[key][1]
+    assert twin._fast is None and plant._fast is not None
+    return twin
+
+
 def both(ctrl, plant, **kw):
-    """(Python run, compiled run) of the same controller on the same plant and seed."""
-    a = rollout(ctrl, plant=plant, kernel=False, **kw)
-    state_a = plant_state(plant)
+    """(Python run, compiled run) of the same controller and seed: the Python loop on the all-Python twin of
+    ``plant``, then the compiled loop on ``plant``; the Python loop on ``plant`` itself (whose per-step calls are
+    compiled, :mod:`neurodob.vehicle.step_kernel`) must give the same run too."""
+    twin = python_twin(plant)
+    a = rollout(ctrl, plant=twin, kernel=False, **kw)
+    state_a = plant_state(twin)
     b = rollout(ctrl, plant=plant, kernel=True, **kw)
     assert a.info["step_kernel"] == "python" and b.info["step_kernel"] == "compiled"
     assert plant_state(plant) == state_a   # the plant is left exactly as the Python loop leaves it
+    c = rollout(ctrl, plant=plant, kernel=False, **kw)
+    assert c.info["step_kernel"] == "python" and plant_state(plant) == state_a
+    assert_identical(a, c)
     return a, b
 
 
@@ -185,3 +205,45 @@ def test_shadows_of_a_compiled_run_log_what_they_log_in_the_python_loop(cfg, pla
     for name in a.shadow_steer_rad:
         assert np.array_equal(a.shadow_steer_rad[name], b.shadow_steer_rad[name]), name
     assert np.ptp(b.shadow_steer_rad["driver"]) > 1e-3
+
+
+def test_the_plant_step_and_observation_per_call_equal_the_python_code_bit_for_bit():
+    """What dm_control, the Gym adapter and a user's loop call: Plant.step and Plant.observation, compiled per
+    call on a qualifying plant, against the all-Python plant; the Python objects stay the plant's state."""
+    from neurodob import signals as S
+
+    cfg = load_plant("default").replace(**GUSTS, **CHASSIS)
+    road = load_road("map1")
+    fast, ref = Plant(cfg, road), Plant(cfg, road, step_path="python")
+    assert fast._fast is not None and fast.kernel_fallback_reason is None and ref._fast is None
+    for p in (fast, ref):
+        p.reset(seed=9)
+    o_fast, o_ref = np.zeros(S.N_OBS), np.zeros(S.N_OBS)
+    for k in range(4000):
+        u = 0.03 * math.sin(0.004 * k) - 0.4 * o_ref[S.E_Y] - 0.3 * o_ref[S.E_PSI]
+        fast.step(u)
+        ref.step(u)
+        fast.observation(o_fast)
+        ref.observation(o_ref)
+        assert np.array_equal(o_fast, o_ref), k
+    assert plant_state(fast) == plant_state(ref)
+    assert np.array_equal(fast.observation(), ref.observation())          # a fresh vector, default preview
+    assert np.array_equal(fast.observation(preview_m=3.0), ref.observation(preview_m=3.0))
+    for p in (fast, ref):   # a reset draws new gusts (a schedule of the same length too): the kernel follows
+        p.reset(seed=10)
+        for _ in range(1500):
+            p.step(0.001)
+    assert plant_state(fast) == plant_state(ref)
+    twin = fast.copy()                                                    # a copy steps on its own, compiled too
+    assert twin._fast is not None and twin._fast.arrays.plant is twin
+    twin.step(0.01)
+    fast.step(0.01)
+    assert plant_state(twin) == plant_state(fast)
+
+
+def test_the_plant_falls_back_to_python_where_the_kernel_does_not_reach(monkeypatch):
+    cfg = load_plant("default")
+    assert "3-D" in Plant(cfg, load_road("banked")).kernel_fallback_reason
+    assert "step path" in Plant(cfg, load_road("map1"), step_path="python").kernel_fallback_reason
+    monkeypatch.setenv("NEURODOB_KERNEL", "0")
+    assert Plant(cfg, load_road("map1"))._fast is None

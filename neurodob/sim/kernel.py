@@ -22,43 +22,28 @@ What it covers (:func:`compiled_reason` says why a run does not qualify; such a 
   Python, on the logged observations in the same order: their commands are what they would have been.
 
 Every kernel is compiled with ``cache=True`` (on disk, beside the module): the MuJoCo functions are
-called through their addresses passed in as integers (:func:`_call_md`), so nothing process-specific is
-baked into the compiled code.
+called through their addresses passed in as integers (:func:`neurodob.vehicle.step_kernel.call_md`), so nothing
+process-specific is baked into the compiled code. The plant's part of a step (steering chain, speed hold, wind,
+substeps, observation) is :mod:`neurodob.vehicle.step_kernel`'s, which :meth:`Plant.step` also uses per step.
 """
 from __future__ import annotations
 
-import ctypes
-import math
-
 import numpy as np
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from neurodob import signals as S
 from neurodob.controllers.preview import _preview_sum
 from neurodob.learning.runtime import _forward, _forward_general, _forward_mirror
-from neurodob.road.surface import project_2d
-from neurodob.vehicle.tyre import P_FX_CMD, S_FZ, tyre_step
+from neurodob.vehicle.step_kernel import (KERNEL_ENV, PP_OFF_LIMIT, PP_RECORD, PX_TR_DONE, WIND_MARGIN_S, PlantArrays,
+                                          observe_flat, plant_reason, plant_step)
 
 __all__ = ["compiled_reason", "run_compiled", "KERNEL_ENV"]
-
-KERNEL_ENV = "NEURODOB_KERNEL"   # "0" (or "python") makes every rollout take the Python path
 
 # controller kinds (the DOB is a flag on top of the first three)
 C_LQR, C_LQR_FF, C_PREVIEW, C_NEURODOB = range(4)
 # run status
 ST_TIME, ST_END, ST_OFF, ST_BAD_CMD, ST_DIVERGED = range(5)
 
-# plant parameters PP (float64)
-(PP_MAX_STEER, PP_LAG_K, PP_MAX_STEP, PP_N_DELAY, PP_ACK, PP_TRACK, PP_WHEELBASE, PP_KP, PP_KI, PP_RR_FORCE,
- PP_RR_COEF, PP_TS, PP_SH0, PP_SH1, PP_SH2, PP_SH3, PP_DRAG, PP_ARM_X, PP_ARM_Z, PP_AERO_ON, PP_HAS_WIND,
- PP_STEADY, PP_PEAK, PP_DUR, PP_NSUB, PP_CHASSIS, PP_A0, PP_A1, PP_PREVIEW, PP_OFF_LIMIT, PP_ROAD, PP_LAST,
- PP_MAXSTEPS, PP_LENGTH, PP_K_END, PP_END_TOL, PP_RECORD) = range(37)
-N_PP = 37
-# plant state PX (float64)
-PX_TIME, PX_STEER_OUT, PX_STEER_I, PX_SPEED_SET, PX_INTEGRAL, PX_TR_I, PX_TR_S, PX_TR_EY, PX_TR_EPSI, PX_TR_KAP, \
-    PX_TR_DONE, PX_WIND_F = range(12)
-N_PX = 12
 # controller parameters CP (float64): gains k1..k4, c0, c2, then the observer's or the network's
 CP_K1, CP_K2, CP_K3, CP_K4, CP_C0, CP_C2 = range(6)
 CP_PHI1, CP_PHI3, CP_G1, CP_G3, CP_H1, CP_H3, CP_Q1, CP_Q3, CP_A, CP_CLIP = 6, 10, 14, 15, 16, 17, 18, 19, 20, 21
@@ -82,252 +67,6 @@ HI_CMD = HI_STATE + 3 * MAX_HIST
 HI_AHEAD = HI_CMD + 2 * MAX_HIST
 HI_RINGLEN = HI_AHEAD + MAX_HIST
 N_HI = HI_RINGLEN + 4
-
-
-# ------------------------------------------------------------------------------------------ MuJoCo by address
-@intrinsic
-def _call_md(typingctx, fn_addr, m_addr, d_addr):
-    """Call ``void fn(const mjModel*, mjData*)`` at address ``fn_addr`` (all three are integers)."""
-    from llvmlite import ir
-
-    sig = types.void(types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fa, ma, da = args
-        vp = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
-        fn = builder.inttoptr(fa, fnty.as_pointer())
-        builder.call(fn, [builder.inttoptr(ma, vp), builder.inttoptr(da, vp)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-def _step_addresses() -> tuple[int, int] | None:
-    """Addresses of libmujoco's ``mj_step1`` and ``mj_step2`` (the library the ``mujoco`` package loaded)."""
-    from neurodob.vehicle import tyre
-
-    if tyre.C_PATH_UNAVAILABLE is not None:
-        return None
-    return (ctypes.cast(tyre._mj_step1, ctypes.c_void_p).value, ctypes.cast(tyre._mj_step2, ctypes.c_void_p).value)
-
-
-# ------------------------------------------------------------------------------------------ compiled pieces
-@njit(cache=True)
-def _wheel_angles(delta, ackermann, track, wheelbase):
-    """:func:`neurodob.vehicle.steering.wheel_angles`, same arithmetic."""
-    if ackermann == 0.0 or delta == 0.0:
-        return delta, delta
-    t = math.tan(abs(delta))
-    radius = wheelbase / t
-    if radius > 0.5 * track:
-        inner = math.atan(wheelbase / (radius - 0.5 * track))
-    else:
-        inner = 0.5 * math.pi
-    outer = math.atan(wheelbase / (radius + 0.5 * track))
-    d = abs(delta)
-    inner = d + ackermann * (inner - d)
-    outer = d + ackermann * (outer - d)
-    if delta > 0:
-        return inner, outer
-    return -outer, -inner
-
-
-@njit(cache=True)
-def _dl_split(x):
-    t = x * 134217729.0   # Veltkamp: 2^27 + 1
-    hi = t - (t - x)
-    return hi, x - hi
-
-
-@njit(cache=True)
-def _dl_mul(x, y):
-    """Dekker's exact product: (hi, lo) with hi + lo = x y."""
-    xh, xl = _dl_split(x)
-    yh, yl = _dl_split(y)
-    p = xh * yh
-    q = xh * yl + xl * yh
-    z = p + q
-    return z, p - z + q + xl * yl
-
-
-@njit(cache=True)
-def _py_hypot(a, b):
-    """CPython's ``math.hypot(a, b)`` (``vector_norm`` of Python 3.10+: the sum of squares in extended
-    precision, one differential correction), so that the compiled observation equals the Python one to the
-    bit (numba's ``math.hypot`` is libm's, which differs in the last bit now and then)."""
-    x0 = abs(a)
-    x1 = abs(b)
-    if x0 != x0 or x1 != x1:
-        return math.inf if (x0 == math.inf or x1 == math.inf) else math.nan
-    mx = x0 if x0 >= x1 else x1
-    if mx == math.inf:
-        return mx
-    if mx == 0.0:
-        return mx
-    _, max_e = math.frexp(mx)
-    if max_e < -1023:
-        return math.sqrt(a * a + b * b)   # subnormal: never a yaw quaternion
-    scale = math.ldexp(1.0, -max_e)
-    csum = 1.0
-    frac1 = 0.0
-    frac2 = 0.0
-    for x in (x0, x1):
-        x *= scale
-        ph, pl = _dl_mul(x, x)
-        sh = csum + ph
-        sl = (csum - sh) + ph
-        csum = sh
-        frac1 += pl
-        frac2 += sl
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    ph, pl = _dl_mul(-h, h)
-    sh = csum + ph
-    sl = (csum - sh) + ph
-    csum = sh
-    frac1 += pl
-    frac2 += sl
-    x = csum - 1.0 + (frac1 + frac2)
-    h += x / (2.0 * h)
-    return h / scale
-
-
-@njit(cache=True)
-def _wind_force(t, steady, peak, dur, starts, signs):
-    """:meth:`neurodob.vehicle.wind.Crosswind.force_at` on a schedule drawn far enough ahead."""
-    if starts.shape[0] == 0:
-        return steady
-    j = np.searchsorted(starts, t, side="right") - 1
-    if j >= 0 and t < starts[j] + dur:
-        t0 = starts[j]
-        return steady + signs[j] * peak * 0.5 * (1.0 - math.cos(2 * math.pi * (t - t0) / dur))
-    return steady
-
-
-@njit(cache=True)
-def _observe(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs):
-    """:meth:`neurodob.vehicle.plant.Plant.observation` on a flat road (or open ground)."""
-    w, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
-    c = 1.0 - 2.0 * (qy * qy + qz * qz)
-    s_ = 2.0 * (w * qz + qx * qy)
-    nrm = _py_hypot(c, s_)
-    c, s_ = c / nrm, s_ / nrm
-    x, y = qpos[0], qpos[1]
-    psi = math.atan2(s_, c)
-    vx = qvel[0] * c + qvel[1] * s_
-    vy = -qvel[0] * s_ + qvel[1] * c
-    ch = int(PP[PP_CHASSIS])
-    r = xmat[ch, 6] * qvel[3] + xmat[ch, 7] * qvel[4] + xmat[ch, 8] * qvel[5]
-    if PP[PP_ROAD] != 0.0:
-        last = int(PP[PP_LAST])
-        length = PP[PP_LENGTH]
-        i, s, e_y, e_psi, kap = project_2d(G, E, int(PX[PX_TR_I]), x, y, psi, last, int(PP[PP_MAXSTEPS]), length)
-        PX[PX_TR_I] = i
-        PX[PX_TR_S] = s
-        PX[PX_TR_EY] = e_y
-        PX[PX_TR_EPSI] = e_psi
-        PX[PX_TR_KAP] = kap
-        PX[PX_TR_DONE] = 1.0 if s >= length - PP[PP_END_TOL] else 0.0
-        e_y_dot = vy + vx * e_psi
-        e_psi_dot = r - vx * kap
-        sa = s + PP[PP_PREVIEW]
-        if sa >= length:
-            kp = PP[PP_K_END]
-        elif sa <= 0.0:
-            kp = K[0]
-        else:
-            j = np.searchsorted(SS, sa, side="right") - 1
-            if j > last:
-                j = last
-            kp = K[j] + DK[j] * (sa - SS[j])
-    else:
-        s = e_y = e_y_dot = e_psi = e_psi_dot = kap = kp = 0.0
-    obs[S.E_Y] = e_y
-    obs[S.E_Y_DOT] = e_y_dot
-    obs[S.E_PSI] = e_psi
-    obs[S.E_PSI_DOT] = e_psi_dot
-    obs[S.SPEED] = vx
-    obs[S.YAW_RATE] = r
-    obs[S.CURVATURE] = kap
-    obs[S.CURVATURE_PREVIEW] = kp
-    obs[S.STEER_APPLIED] = 0.5 * (qpos[int(PP[PP_A0])] + qpos[int(PP[PP_A1])])
-    obs[S.S] = s
-    obs[S.X] = x
-    obs[S.Y] = y
-    obs[S.PSI] = psi
-    obs[S.V_Y] = vy
-    obs[S.TIME] = PX[PX_TIME]
-
-
-@njit(cache=True)
-def _plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm, idx, st, PP, PX, buf,
-                starts, signs):
-    """:meth:`neurodob.vehicle.plant.Plant.step` with the speed hold (no acceleration command); ``u`` finite.
-    Returns False when the physics diverged."""
-    lim = PP[PP_MAX_STEER]
-    u = lim if u > lim else (-lim if u < -lim else u)
-    # steering chain: delay line, then the rate-limited lag
-    nd = int(PP[PP_N_DELAY])
-    if nd:
-        i = int(PX[PX_STEER_I])
-        u, buf[i] = buf[i], u
-        PX[PX_STEER_I] = i + 1 if i + 1 < nd else 0
-    out = PX[PX_STEER_OUT]
-    du = PP[PP_LAG_K] * (u - out)
-    m = PP[PP_MAX_STEP]
-    out += m if du > m else (-m if du < -m else du)
-    PX[PX_STEER_OUT] = out
-    if PP[PP_ACK] == 0.0:
-        ctrl[0] = out
-        ctrl[1] = out
-    else:
-        ctrl[0], ctrl[1] = _wheel_angles(out, PP[PP_ACK], PP[PP_TRACK], PP[PP_WHEELBASE])
-    w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
-    c = 1.0 - 2.0 * (y * y + z * z)
-    s = 2.0 * (w * z + x * y)
-    n = _py_hypot(c, s)
-    cpsi, spsi = c / n, s / n
-    vx = qvel[0] * cpsi + qvel[1] * spsi
-    # speed hold: PI on V_x, split over the driven wheels less each wheel's rolling resistance
-    err = PX[PX_SPEED_SET] - vx
-    PX[PX_INTEGRAL] += err * PP[PP_TS]
-    demand = PP[PP_RR_FORCE] + PP[PP_KP] * err + PP[PP_KI] * PX[PX_INTEGRAL]
-    rr = PP[PP_RR_COEF]
-    for k in range(4):
-        prm[P_FX_CMD + k] = PP[PP_SH0 + k] * demand - rr * st[S_FZ, k]
-    ch = int(PP[PP_CHASSIS])
-    t = PX[PX_TIME]
-    if PP[PP_AERO_ON] != 0.0:
-        fw = _wind_force(t, PP[PP_STEADY], PP[PP_PEAK], PP[PP_DUR], starts, signs) if PP[PP_HAS_WIND] != 0.0 else 0.0
-        if PP[PP_HAS_WIND] != 0.0:
-            PX[PX_WIND_F] = fw
-        fx = -PP[PP_DRAG] * vx * abs(vx)
-        fy = fw
-        mx = -PP[PP_ARM_Z] * fy
-        my = PP[PP_ARM_Z] * fx
-        mz = PP[PP_ARM_X] * fy
-        xfrc[ch, 0] = cpsi * fx - spsi * fy
-        xfrc[ch, 1] = spsi * fx + cpsi * fy
-        xfrc[ch, 2] = 0.0
-        xfrc[ch, 3] = cpsi * mx - spsi * my
-        xfrc[ch, 4] = spsi * mx + cpsi * my
-        xfrc[ch, 5] = mz
-    elif PP[PP_HAS_WIND] != 0.0:
-        fw = _wind_force(t, PP[PP_STEADY], PP[PP_PEAK], PP[PP_DUR], starts, signs)
-        PX[PX_WIND_F] = fw
-        xfrc[ch, 0] = -spsi * fw
-        xfrc[ch, 1] = cpsi * fw
-    for _ in range(int(PP[PP_NSUB])):
-        _call_md(ptrs[2], ptrs[0], ptrs[1])
-        tyre_step(sensordata, site_xmat, xfrc, prm, idx, st)
-        _call_md(ptrs[3], ptrs[0], ptrs[1])
-    PX[PX_TIME] = t + PP[PP_TS]
-    q0 = qpos[0]
-    q1 = qpos[1]
-    w0 = qvel[0]
-    w5 = qvel[5]
-    v = q0 + q1 + w0 + w5
-    return (v - v == 0.0) and warn[0] == 0
 
 
 @njit(cache=True)
@@ -481,10 +220,10 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
         k += 1
         if u - u != 0.0:
             return k, ST_BAD_CMD, u
-        if not _plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm, idx, st, PP, PX,
+        if not plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm, idx, st, PP, PX,
                            buf, starts, signs):
             return k, ST_DIVERGED, u
-        _observe(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs)
+        observe_flat(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs)
         if PX[PX_TR_DONE] != 0.0:
             return k, ST_END, u
         if abs(obs[S.E_Y]) > off:
@@ -641,26 +380,15 @@ def _history_spec(c):
 def compiled_reason(controller, plant, shadow=(), sensors=None) -> str | None:
     """None when a :func:`~neurodob.sim.rollout.rollout` of ``controller`` on ``plant`` runs compiled
     (:func:`run_compiled`), else why it runs in Python (one line)."""
-    import os
-
-    if (os.environ.get(KERNEL_ENV) or "").lower() in ("0", "python", "off"):
-        return f"${KERNEL_ENV}={os.environ[KERNEL_ENV]}"
     if any(sh is controller for sh in dict(shadow).values()):
         return "the controller is its own shadow"
     if sensors is not None:
         return "sensors run in Python"
     if getattr(controller, "longitudinal", False):
         return "longitudinal controllers run in Python"
-    if plant.substeps.path != "c" or _step_addresses() is None:
-        return f"the plant's step path is {plant.substeps.path!r} (the kernel calls libmujoco by address)"
-    if plant.contact is not None or plant._road_3d:
-        return "3-D road surfaces run in Python"
-    if plant._varying_mu:
-        return "a road of varying friction runs in Python"
-    if plant.speed_profile is not None:
-        return "a speed profile runs in Python"
-    if plant.tyres.wheel_spin:
-        return "wheel spin runs in Python"
+    why = plant_reason(plant)
+    if why is not None:
+        return why
     if plant._accel_mode:
         return "an acceleration command is in force"
     if type(plant).step is not _plant_step_method() or "step" in vars(plant) or "observation" in vars(plant):
@@ -675,78 +403,27 @@ def _plant_step_method():
     return Plant.step
 
 
-_WIND_MARGIN_S = 1.0   # the gust schedule is drawn this far past the run's last step
-
-
 def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, obs, obs_log, cmd_log, tyre_log,
                  qpos_log, record_qpos: bool) -> tuple[int, str]:
     """The lean runner's loop in one compiled call (``compiled_reason(...)`` must be None): fills the logs
     from row 0, leaves the plant and the controller exactly as the Python loop would; returns
     ``(steps, termination)``. Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
     for a non-finite command, :class:`~neurodob.vehicle.plant.PlantDivergence` when the physics diverges."""
-    import mujoco
-
     from neurodob.errors import InputError
-    from neurodob.road.geometry import _END_TOL_M
     from neurodob.vehicle.plant import PlantDivergence
 
     CI, CP, CS, net, extra, write_ctrl = _controller_spec(controller)
-    d, m = plant.data, plant.model
-    ch, st_chain, sh, wind, aero, tr = plant._chassis_id, plant.steering, plant.speed_hold, plant.wind, plant.aero, plant.tracker
-    PP = np.zeros(N_PP)
-    PP[PP_MAX_STEER] = plant.max_steer_rad
-    PP[PP_LAG_K], PP[PP_MAX_STEP], PP[PP_N_DELAY] = st_chain._lag_k, st_chain._max_step, st_chain._n_delay
-    PP[PP_ACK], PP[PP_TRACK], PP[PP_WHEELBASE] = plant._ackermann
-    PP[PP_KP], PP[PP_KI], PP[PP_RR_FORCE], PP[PP_RR_COEF], PP[PP_TS] = sh._kp, sh._ki, sh._rr_force_n, sh._rr_coef, sh._ts_s
-    PP[PP_SH0:PP_SH3 + 1] = sh._shares
-    PP[PP_DRAG], PP[PP_ARM_X], PP[PP_ARM_Z] = aero.drag_factor, aero.arm_x_m, aero.arm_z_m
-    PP[PP_AERO_ON] = 1.0 if (aero.active or plant._crosswind_moment) else 0.0
-    PP[PP_HAS_WIND] = 1.0 if plant._has_wind else 0.0
-    PP[PP_STEADY], PP[PP_PEAK], PP[PP_DUR] = wind._steady, wind._peak, wind._duration
-    if plant._has_wind and wind._rng is not None:   # the gusts the run can meet, drawn in the same order
-        wind._force(plant.time_s + (n + 1) * plant.control_timestep_s + _WIND_MARGIN_S)
-    starts, signs = np.array(wind._starts, float), np.array(wind._signs, float)
-    PP[PP_NSUB], PP[PP_CHASSIS] = plant.n_substeps, ch
-    PP[PP_A0], PP[PP_A1] = plant._steer_qadr
-    PP[PP_PREVIEW], PP[PP_OFF_LIMIT] = preview_m, off_limit
-    PP[PP_RECORD] = 1.0 if record_qpos else 0.0
-    PX = np.zeros(N_PX)
-    PX[PX_TIME] = plant.time_s
-    PX[PX_STEER_OUT], PX[PX_STEER_I] = st_chain.output, st_chain._i
-    PX[PX_SPEED_SET], PX[PX_INTEGRAL] = sh.speed_mps, sh._integral_m
-    PX[PX_WIND_F] = wind.force_n
-    if tr is not None:
-        road = plant.road
-        PP[PP_ROAD], PP[PP_LAST], PP[PP_MAXSTEPS], PP[PP_LENGTH] = 1.0, tr._last, tr._max_steps, tr._length
-        PP[PP_K_END], PP[PP_END_TOL] = road.curvature_end_1pm, _END_TOL_M
-        PX[PX_TR_I], PX[PX_TR_S], PX[PX_TR_EY], PX[PX_TR_EPSI] = tr._i, tr.s_m, tr.e_y_m, tr.e_psi_rad
-        PX[PX_TR_KAP], PX[PX_TR_DONE] = tr.curvature_1pm, 1.0 if tr.done else 0.0
-        G, E = tr._G, tr._E
-        SS = np.ascontiguousarray(road.s_m, float)
-        K = np.ascontiguousarray(road.curvature_1pm, float)
-        DK = np.ascontiguousarray(road.dcurvature_1pm2, float)
-    else:
-        G, E = np.zeros((1, 1)), np.zeros((1, 1))
-        SS = K = DK = np.zeros(1)
-    buf = np.array(st_chain._buf, float)
-    addr = _step_addresses()
-    ptrs = np.array([m._address, d._address, addr[0], addr[1]], np.int64)
-    b = mujoco.mjtWarning.mjWARN_BADQACC
-    warn = d.warning.number[int(b):int(b) + 1]
+    A = PlantArrays(plant, preview_m, off_limit, record_qpos)
+    A.load()
+    A.gusts_until(plant.time_s + (n + 1) * plant.control_timestep_s + WIND_MARGIN_S)  # the gusts the run can meet
+    d = plant.data
     t = plant.tyres
     W, bb, w_out, w_lin, mirror, x, xm, h, z = net
-    k, status, u = run_loop(n, ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, d.xmat, warn,
-                            t.prm, t.idx, t.state, PP, PX, buf, starts, signs, G, E, SS, K, DK, CI, CP, CS,
-                            W, bb, w_out, w_lin, mirror, x, xm, h, z, *extra, obs, obs_log, cmd_log, tyre_log,
-                            qpos_log)
-    # the Python objects take the kernel's state: the plant and the controller continue as after a Python run
-    plant.time_s = float(PX[PX_TIME])
-    st_chain.output, st_chain._i, st_chain._buf = float(PX[PX_STEER_OUT]), int(PX[PX_STEER_I]), buf.tolist()
-    sh._integral_m = float(PX[PX_INTEGRAL])
-    wind.force_n = float(PX[PX_WIND_F])
-    if tr is not None:
-        tr._i, tr.s_m, tr.e_y_m, tr.e_psi_rad = int(PX[PX_TR_I]), float(PX[PX_TR_S]), float(PX[PX_TR_EY]), float(PX[PX_TR_EPSI])
-        tr.curvature_1pm, tr.done = float(PX[PX_TR_KAP]), bool(PX[PX_TR_DONE])
+    k, status, u = run_loop(n, A.ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, d.xmat,
+                            A.warn, t.prm, t.idx, t.state, A.PP, A.PX, A.buf, A.starts, A.signs, A.G, A.E, A.SS, A.K,
+                            A.DK, CI, CP, CS, W, bb, w_out, w_lin, mirror, x, xm, h, z, *extra, obs, obs_log, cmd_log,
+                            tyre_log, qpos_log)
+    A.store()   # the Python objects take the kernel's state: plant and controller continue as after a Python run
     write_ctrl(CS)
     if status == ST_BAD_CMD:
         raise InputError(f"steering command must be finite, got {float(u)!r}")

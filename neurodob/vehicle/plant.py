@@ -235,7 +235,11 @@ class Plant:
     road : the :class:`~neurodob.road.geometry.Road` (``load_road("map1")``), or None for open ground.
     seed : int or SeedSequence for the gusts (the only random part of the plant).
     step_path : ``c``, ``python`` or None (automatic): how the physics substeps call MuJoCo
-        (:class:`~neurodob.vehicle.tyre.SubstepLoop`; both give bit-identical results).
+        (:class:`~neurodob.vehicle.tyre.SubstepLoop`; both give bit-identical results). On the ``c`` path a plant
+        on a flat road of one friction (or open ground) without wheel spin or a speed profile runs each
+        :meth:`step` (with the speed hold) and :meth:`observation` as one compiled call
+        (:mod:`neurodob.vehicle.step_kernel`, the same arithmetic to the last bit; ``kernel_fallback_reason``
+        says why not otherwise, ``$NEURODOB_KERNEL=0`` turns it off); ``python`` always runs the Python code.
 
     Attributes
     ----------
@@ -286,6 +290,15 @@ class Plant:
         self.preview_m = PREVIEW_TIME_S * cfg.speed.speed_mps  # default distance of curvature_preview [m]
         self.substeps = self._substep_loop(step_path)  # compiles it now
         self.reset(seed)
+        self._fast = self._compiled_step()
+
+    def _compiled_step(self):
+        """The compiled control period (:class:`~neurodob.vehicle.step_kernel.CompiledPlantStep`) when this plant
+        qualifies, else None, with the reason in :attr:`kernel_fallback_reason`."""
+        from neurodob.vehicle.step_kernel import CompiledPlantStep, plant_reason
+
+        self.kernel_fallback_reason = plant_reason(self)
+        return CompiledPlantStep(self) if self.kernel_fallback_reason is None else None
 
     def _substep_loop(self, path):
         if self.contact is None:
@@ -327,6 +340,7 @@ class Plant:
         new.wind = _copy.deepcopy(self.wind)
         # the tracker's grids are never written after construction: share them, copy its position
         new.tracker = _copy.copy(self.tracker) if self.tracker is not None else None
+        new._fast = new._compiled_step() if self._fast is not None else None
         return new
 
     # ------------------------------------------------------------------ episode
@@ -402,6 +416,11 @@ class Plant:
         u = float(steer_cmd_rad) if isinstance(steer_cmd_rad, float) else real_arg("steering command", steer_cmd_rad)
         if not math.isfinite(u):
             raise InputError(f"steering command must be finite, got {steer_cmd_rad!r}")
+        if accel_cmd_mps2 is None and self._fast is not None and not self._accel_mode:
+            # the same arithmetic below, compiled: clip, steering chain, speed hold, wind, substeps
+            if not self._fast.step(u):
+                raise PlantDivergence(f"physics diverged at t = {self.time_s:.2f} s (non-finite state or bad acceleration)")
+            return
         lim = self.max_steer_rad
         u = lim if u > lim else (-lim if u < -lim else u)
         ctrl = self._ctrl
@@ -522,6 +541,9 @@ class Plant:
             preview_m = self.preview_m
         if out is None:
             out = np.zeros(S.N_OBS)
+        if self._fast is not None and type(out) is np.ndarray and out.dtype == np.float64 and out.shape == (S.N_OBS,):
+            self._fast.observe(out, float(preview_m))   # the same arithmetic below, compiled
+            return out
         # pose and body velocity from one quaternion evaluation (same arithmetic as pose()/body_velocity()),
         # python floats throughout (numpy scalar access costs ~0.1 us each)
         q = self._qpos.tolist()
