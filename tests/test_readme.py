@@ -75,3 +75,21 @@ def test_the_readme_python_runs(tmp_path, monkeypatch, capsys):
     cls = load_class("my_controllers.py:Stanley", Controller)
     sys.modules.pop("my_controllers", None)
     assert issubclass(cls, Controller)
+
+
+def test_the_files_users_look_for_agree_on_the_version():
+    """LICENSE is the Apache-2.0 text pyproject names; CITATION.cff, CHANGELOG.md, pyproject and the package
+    say the same version."""
+    import tomllib
+
+    import yaml
+
+    import neurodob
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "Apache-2.0" and project["version"] == neurodob.__version__
+    assert "Apache License" in (ROOT / "LICENSE").read_text()[:200]
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["version"] == neurodob.__version__ and cff["license"] == "Apache-2.0"
+    assert cff["preferred-citation"]["title"].startswith("NeuroDOB:")
+    assert f"## [{neurodob.__version__}]" in (ROOT / "CHANGELOG.md").read_text()
