@@ -270,7 +270,7 @@ def test_suite_jobs_of_older_suites_keep_their_ids_and_new_fields_change_them():
 
     job = suite_jobs([ControllerEntry("lqr")], [("lane_keeping", "map2")], 1)[0]
     old = {k: v for k, v in dataclasses.asdict(job).items()
-           if k not in ("driver", "options_json", "sensors", "inputs_sha256")}
+           if k not in ("driver", "options_json", "sensors", "inputs_sha256", "random_start")}
     old_id = "suite-" + hashlib.sha256(json.dumps(old, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
     assert job.run_id == old_id                       # results.jsonl of an older suite stays done
     sensed = suite_jobs([ControllerEntry("lqr")], [("lane_keeping", "map2")], 1, sensors="production")[0]
@@ -288,3 +288,21 @@ def test_a_controllers_file_gives_a_plugin_its_parameters_in_the_suite(tmp_path,
     # a stiffer cross-track gain holds the line closer from the same random start
     assert rows["stanley k=4"]["rmse_e_y_m"]["mean"] < rows["stanley k=0.5"]["rmse_e_y_m"]["mean"]
     assert rows["stanley k=4"]["rms_steer_rate_radps"]["mean"] > rows["stanley k=0.5"]["rms_steer_rate_radps"]["mean"]
+
+
+def test_suite_random_start_makes_a_deterministic_tasks_episodes_differ(tmp_path, capsys):
+    from neurodob import tasks
+    from neurodob.controllers import make_controller
+    from neurodob.experiments.suite import episode_seed
+
+    out = tmp_path / "s"
+    assert main(["suite", "--tasks", "map2", "--controllers", "lqr-ff", "--episodes", "2", "--time-limit", "3",
+                 "--random-start", "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    assert "took random starts: lane_keeping/map2" in capsys.readouterr().out
+    row = json.loads((out / "suite.json").read_text())["rows"][0]
+    assert row["episodes"] == 2 and not row["deterministic"] and row["random_start"]
+    assert row["returns"][0] != row["returns"][1]
+    s = episode_seed(0, 1)    # episode 1 is the task loaded with random_start=True, driven by hand
+    env = tasks.load("lane_keeping", "map2", task_kwargs={"random": s, "time_limit": 3.0, "random_start": True})
+    assert tasks.run_episode(env, make_controller("lqr-ff", plant=env.physics.plant.cfg), s)["return"] == row["returns"][1]
+    assert "2 (random start)" in (out / "report.md").read_text()

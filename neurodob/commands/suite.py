@@ -20,6 +20,10 @@ def configure(parser) -> None:
     parser.add_argument("--repeat-deterministic", action="store_true",
                         help="run every episode even where the task ignores its seed and the controller has no noise "
                              "(default: such a pair runs once and the report says so)")
+    parser.add_argument("--random-start", action="store_true",
+                        help="give the tasks that ignore their seed the random start of the *_normalised tasks (e_y "
+                             "within +-0.2 m, e_psi within +-0.02 rad; task option random_start) so that every "
+                             "episode differs, instead of running them once")
     parser.add_argument("--model", action="append", default=None, metavar="FILE",
                         help="NeuroDOB checkpoint, repeatable (one neurodob column each)")
     parser.add_argument("--tasks", nargs="+", default=None, metavar="TAG|NAME",
@@ -87,7 +91,8 @@ def run(args) -> int:
             load_checkpoint(m)
     summ = run_suite(ctrls, pairs, out, episodes=args.episodes, seed=args.seed, time_limit_s=args.time_limit,
                      workers=args.workers, progress=False if args.quiet else None, driver=args.driver,
-                     sensors=args.sensors, once_if_deterministic=not args.repeat_deterministic)
+                     sensors=args.sensors, once_if_deterministic=not args.repeat_deterministic,
+                     random_start=args.random_start)
     st = summ["stats"]
     if args.json:
         print(json_text(summ, indent=2, sort_keys=True))
@@ -96,6 +101,9 @@ def run(args) -> int:
         det = summ["deterministic_tasks"]
         if det:
             print(f"{len(det)} task(s) ignore the seed and ran once with each noise-free controller: {', '.join(det)}")
+        if summ["random_start_tasks"]:
+            print(f"{len(summ['random_start_tasks'])} task(s) ignore the seed and took random starts: "
+                  f"{', '.join(summ['random_start_tasks'])}")
         print(f"{st['total']} episodes: {st['ran']} ran ({st['errors']} failed), {st['skipped']} already done; "
               f"tables in {out / 'suite.md'}, comparison in {out / 'report.md'}, plots in {out / 'plots'}, "
               f"episodes in {out / 'results.jsonl'}")

@@ -36,8 +36,9 @@ Deterministic tasks: a task whose episodes do not depend on the seed (the task's
 :func:`task_ignores_seed`) run
 with a controller that has no noise of its own gives the same episode for every seed; the suite runs
 it once and says so (``deterministic`` in the summary, "1 (deterministic)" in the report) instead of
-repeating one run (not under noisy sensors, seeded per episode). Intervals are 95 % Student-t intervals
-of the mean over the episodes.
+repeating one run (not under noisy sensors, seeded per episode); or, with ``random_start``, loads it with
+the task option ``random_start=True`` (the ``*_normalised`` tasks' random start) so that its episodes
+differ, and says that instead. Intervals are 95 % Student-t intervals of the mean over the episodes.
 
 Outputs: ``suite.md`` (tables), ``suite.json`` (the summary), ``report.md`` (a comparison per task with
 intervals and a ranking) and ``plots/<domain>_<task>.png`` (per task: return, e_y RMSE and steering
@@ -114,6 +115,7 @@ class SuiteJob:
     options_json: str = "{}"        # controller options (a plug-in's constructor keywords)
     sensors: str | None = None      # sensor profile the controller reads through (None: the true state)
     inputs_sha256: str = ""         # digest of the plug-in, driver and sensor files behind the job
+    random_start: bool = False      # the task's random_start option (a deterministic task's episodes then differ)
 
     @property
     def run_id(self) -> str:
@@ -125,7 +127,7 @@ class SuiteJob:
         return "suite-" + hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-_LATER_FIELDS = ("driver", "options_json", "sensors", "inputs_sha256")
+_LATER_FIELDS = ("driver", "options_json", "sensors", "inputs_sha256", "random_start")
 
 
 def _inputs_digest(c, driver: str | None, sensors: str | None) -> str:
@@ -180,12 +182,14 @@ def task_ignores_seed(domain: str, task: str) -> bool:
 
 
 def suite_jobs(controllers, task_pairs, episodes: int, seed: int = 0, time_limit_s: float | None = None,
-               driver: str | None = None, sensors: str | None = None, once=frozenset()) -> list[SuiteJob]:
+               driver: str | None = None, sensors: str | None = None, once=frozenset(),
+               random_start=frozenset()) -> list[SuiteJob]:
     """Jobs for ``controllers`` (``ControllerEntry`` s) x tasks x episodes, in a fixed order.
 
     ``driver``: the driver specification of the ``driver`` controller; ``sensors``: the sensor profile every
     controller reads through; ``once``: (controller label, domain, task) triples that run one episode only
-    (a deterministic task with a noise-free controller)."""
+    (a deterministic task with a noise-free controller); ``random_start``: (domain, task) pairs loaded with
+    the task option ``random_start=True`` (the ``*_normalised`` tasks' random start)."""
     jobs = []
     for c in controllers:
         digest = hashlib.sha256(Path(c.model).read_bytes()).hexdigest() if c.model else ""
@@ -194,7 +198,8 @@ def suite_jobs(controllers, task_pairs, episodes: int, seed: int = 0, time_limit
                  "inputs_sha256": _inputs_digest(c, drv, sensors)}
         for d, t in task_pairs:
             for e in range(1 if (c.label, d, t) in once else episodes):
-                jobs.append(SuiteJob(c.label, c.name, c.model, digest, d, t, e, int(seed), time_limit_s, **extra))
+                jobs.append(SuiteJob(c.label, c.name, c.model, digest, d, t, e, int(seed), time_limit_s, **extra,
+                                     random_start=(d, t) in random_start))
     return jobs
 
 
@@ -262,6 +267,8 @@ def run_suite_job(job: SuiteJob) -> dict:
             kw["time_limit"] = job.time_limit_s
         if job.sensors is not None:
             kw["sensors"] = job.sensors      # the task's own sensors: observations and signals_seen through them
+        if job.random_start:
+            kw["random_start"] = True
         env = tasks.load(job.domain, job.task, task_kwargs=kw)
         driver = None if job.driver is None else load_driver(job.driver)
         ctrl = make_controller(job.controller_name, plant=env.physics.plant.cfg, model=job.model, driver=driver,
@@ -288,6 +295,7 @@ def summarise_suite(jobs: list[SuiteJob], records: dict, deterministic=frozenset
         key = (f"{j.domain}/{j.task}", j.controller)
         row = rows.setdefault(key, {"task": key[0], "controller": j.controller, "episodes": 0, "lane_departures": 0,
                                     "deterministic": (j.controller, j.domain, j.task) in deterministic,
+                                    "random_start": j.random_start,
                                     **{k: [] for k in _PER_EPISODE}})
         if r is None:
             continue
@@ -299,7 +307,8 @@ def summarise_suite(jobs: list[SuiteJob], records: dict, deterministic=frozenset
         row["lane_departures"] += m["lane_departures"]
     out = []
     for row in rows.values():
-        entry = {k: row[k] for k in ("task", "controller", "episodes", "lane_departures", "deterministic")}
+        entry = {k: row[k] for k in ("task", "controller", "episodes", "lane_departures", "deterministic",
+                                     "random_start")}
         for k, *_ in SUITE_METRICS:
             entry[k] = interval95(row[k])
         if row["rmse_estimate_e_y_m"]:
@@ -406,6 +415,10 @@ def format_report(summ: dict) -> str:
          "(the angle the wheels travelled over the episode) [rad]"]
     if summ.get("driver"):
         L.append(f"- the `driver` controller is `{summ['driver']}`")
+    if summ.get("random_start_tasks"):
+        L.append("- random starts: " + ", ".join(f"`{t}`" for t in summ["random_start_tasks"])
+                 + " ignore the seed and were loaded with `random_start=True` (e_y uniform within +-0.2 m, e_psi "
+                 "within +-0.02 rad), so their episodes differ")
     rk = _ranks(summ)
     L += ["", "## Ranking by episode return", "",
           "| controller | mean rank | tasks won | tasks ranked |", "|---|---|---|---|"]
@@ -423,7 +436,8 @@ def format_report(summ: dict) -> str:
         L += ["| controller | episodes | " + " | ".join(title for _, title, *_ in SUITE_METRICS)
               + " | lane departures |", "|---|---|" + "---|" * len(SUITE_METRICS) + "---|"]
         for r in rows:
-            ep = f"{r['episodes']} (deterministic)" if r["deterministic"] else str(r["episodes"])
+            ep = (f"{r['episodes']} (deterministic)" if r["deterministic"]
+                  else f"{r['episodes']} (random start)" if r.get("random_start") else str(r["episodes"]))
             cells = [_ci(r[k], scale, fmt) for k, _, scale, fmt, _ in SUITE_METRICS]
             L.append(f"| {r['controller']} | {ep} | " + " | ".join(cells) + f" | {r['lane_departures']} |")
         L += ["", f"![{t}](plots/{plot_name(t)})"]
@@ -465,7 +479,7 @@ def _plot_task(summ: dict, task: str, path: Path) -> None:
 def run_suite(controllers, task_pairs, out_dir: str | Path, episodes: int = 3, seed: int = 0,
               time_limit_s: float | None = None, workers: int | None = None, progress: bool | None = None,
               on_result=None, driver: str | None = None, sensors: str | None = None,
-              once_if_deterministic: bool = True, plots: bool = True) -> dict:
+              once_if_deterministic: bool = True, plots: bool = True, random_start: bool = False) -> dict:
     """Run (or resume) the evaluation into ``out_dir``; write ``suite.md``, ``suite.json``, ``report.md`` and
     ``plots/``; return the summary.
 
@@ -474,7 +488,8 @@ def run_suite(controllers, task_pairs, out_dir: str | Path, episodes: int = 3, s
     reads through (None: the true state). With ``once_if_deterministic``, a task that ignores its seed
     (:func:`task_ignores_seed`) runs once with each controller that has no noise of its own (``noisy``
     false), instead of ``episodes`` identical times (never under sensors other than ideal: their noise is
-    drawn from the episode seed)."""
+    drawn from the episode seed). With ``random_start`` such tasks are loaded with ``random_start=True``
+    instead (the ``*_normalised`` tasks' random start) and run every episode."""
     from neurodob.experiments.sweep import RESULTS_FILE, latest_ok, read_results, run_jobs
     from neurodob.io import atomic_write, output_folder
 
@@ -488,12 +503,13 @@ def run_suite(controllers, task_pairs, out_dir: str | Path, episodes: int = 3, s
         from neurodob.sensing.config import load_sensors
 
         noisy_sensors = not load_sensors(sensors).is_ideal   # sensor noise is drawn from the episode seed
-    if once_if_deterministic and episodes > 1 and not noisy_sensors:
+    starts = frozenset(p for p in task_pairs if task_ignores_seed(*p)) if random_start else frozenset()
+    if once_if_deterministic and episodes > 1 and not noisy_sensors and not random_start:
         quiet = [c.label for c in controllers if not noisy[c.label]]
         det = [(d, t) for d, t in task_pairs if quiet and task_ignores_seed(d, t)]
         once = frozenset((c, d, t) for c in quiet for d, t in det)
     jobs = suite_jobs(controllers, task_pairs, episodes, seed, time_limit_s, driver=driver, sensors=sensors,
-                      once=once)
+                      once=once, random_start=starts)
     with output_folder(out):   # a full disk leaves nothing this run created
         stats = run_jobs(jobs, out, fn=run_suite_job, workers=workers, progress=progress, on_result=on_result,
                          desc="suite")
@@ -501,7 +517,8 @@ def run_suite(controllers, task_pairs, out_dir: str | Path, episodes: int = 3, s
         recs = {r["run_id"]: r for r in latest_ok(read_results(out / RESULTS_FILE), ids)}
         summ = summarise_suite(jobs, recs, once)
         summ.update(seed=seed, time_limit_s=time_limit_s, stats=stats, driver=driver, sensors=sensors,
-                    deterministic_tasks=sorted({f"{d}/{t}" for _, d, t in once}))
+                    deterministic_tasks=sorted({f"{d}/{t}" for _, d, t in once}),
+                    random_start_tasks=sorted(f"{d}/{t}" for d, t in starts))
         text = f"# Task suite: {len(summ['tasks'])} task(s), seed {seed}\n\n" + format_suite(summ)
         atomic_write(out / "suite.md", lambda fh: fh.write(text.encode()))
         atomic_write(out / "suite.json", lambda fh: fh.write(json.dumps(summ, indent=2, sort_keys=True).encode()))
