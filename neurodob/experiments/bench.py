@@ -8,8 +8,11 @@
   the Python path's cost beside it;
 * :meth:`Plant.step` on the 3-D road surface (contact planes, tyre forces in the contact plane) of
   each 3-D task road against the same plant on the flat plane of map2 (``surface_step_ratio``: the worst);
-* closed-loop control steps/s of LQR and LQR+NeuroDOB through the lean runner
-  (:func:`neurodob.sim.rollout.rollout`) and through the dm_control environment (``tasks.load``);
+* closed-loop control steps/s of LQR, preview and LQR+NeuroDOB through the lean runner
+  (:func:`neurodob.sim.rollout.rollout`; its compiled loop, :mod:`neurodob.sim.kernel`, and its Python loop,
+  ``closed_loop_python_*``) and through the dm_control environment (``tasks.load``; with the plant's compiled
+  per-call step, and with its Python step, ``dm_control_python_plant_*``), and dm_control on a trivial task
+  on the same physics (``dm_control_trivial_*``: that path's floor);
 * NeuroDOB inference per step: the folded, compiled runtime against torch eager at batch 1;
 * training seconds per epoch on ~50k samples (synthetic data: the cost does not depend on the values);
 * render frames/s at 640x480 and MP4 encoding frames/s;
@@ -269,23 +272,31 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, pyt
         physics = env.physics
         action = np.zeros(1)
         for name, ctrl in controllers.items():
-            def dm(ctrl=ctrl):
-                ts = env.reset()
-                ctrl.reset(physics.plant.road, 0)
-                step_env, step_ctrl, sig = env.step, ctrl.step, physics.signals
-                k = 0
-                t0 = CLOCK()
-                while k < n_ctrl:
-                    action[0] = step_ctrl(sig())
-                    ts = step_env(action)
-                    k += 1
-                    if ts.last():
-                        break
-                t = CLOCK() - t0
-                if k != n_ctrl:
-                    raise RuntimeError(f"dm_control episode ended after {k} of {n_ctrl} steps")
-                return t / n_ctrl
-            blocks[f"dm_{name}"] = dm
+            for route, fast in (("dm", True), ("dm_python_plant", False)):  # Plant.step compiled per call, or not
+                def dm(ctrl=ctrl, fast=fast):
+                    p = physics.plant
+                    saved = p._fast
+                    if not fast:
+                        p._fast = None
+                    try:
+                        ts = env.reset()
+                        ctrl.reset(p.road, 0)
+                        step_env, step_ctrl, sig = env.step, ctrl.step, physics.signals
+                        k = 0
+                        t0 = CLOCK()
+                        while k < n_ctrl:
+                            action[0] = step_ctrl(sig())
+                            ts = step_env(action)
+                            k += 1
+                            if ts.last():
+                                break
+                        t = CLOCK() - t0
+                    finally:
+                        p._fast = saved
+                    if k != n_ctrl:
+                        raise RuntimeError(f"dm_control episode ended after {k} of {n_ctrl} steps")
+                    return t / n_ctrl
+                blocks[f"{route}_{name}"] = dm
         trivial = _trivial_environment(physics, n_ctrl * dt + 0.5 * dt)
 
         def dm_trivial():
@@ -703,6 +714,7 @@ def _section_closed_loop(ctx: _Context) -> Section:
         sec.median("plant_step_python_path_ratio", ratio("plant_step_python"))
     routes = [("lean", "closed_loop", n) for n in ctrls] + [("lean_python", "closed_loop_python", n) for n in ctrls]
     routes += [("dm", "dm_control", n) for n in (*ctrls, "trivial")]
+    routes += [("dm_python_plant", "dm_control_python_plant", n) for n in ctrls]
     for route, prefix, name in routes:
         key, label = f"{route}_{name}", f"{prefix}_{name}"
         keys = [f"{label}_{k}" for k in ("control_steps_per_s", "us_per_control_step", "overhead_ratio",
@@ -720,7 +732,9 @@ def _section_closed_loop(ctx: _Context) -> Section:
                    [(a - nsub * b) * 1e6 for a, b in zip(times["dm_trivial"], times["plant_step_observe"])])
     for a, b, key in (("lean_preview", "lean_lqr", "closed_loop_preview_over_lqr"),   # preview's cost against LQR's
                       ("lean_python_lqr", "lean_lqr", "closed_loop_python_over_compiled_lqr"),
-                      ("lean_python_neurodob", "lean_neurodob", "closed_loop_python_over_compiled_neurodob")):
+                      ("lean_python_neurodob", "lean_neurodob", "closed_loop_python_over_compiled_neurodob"),
+                      ("dm_python_plant_lqr", "dm_lqr", "dm_control_python_plant_over_compiled_lqr"),
+                      ("dm_python_plant_neurodob", "dm_neurodob", "dm_control_python_plant_over_compiled_neurodob")):
         if a in times and b in times and a not in failed and b not in failed:
             sec.median(key, [x / y for x, y in zip(times[a], times[b])])
     v = sec.values
@@ -924,6 +938,10 @@ _ROWS = (
      "dm_control_own_overhead_us_per_control_step", "us/control step dm_control's own"),
     ("dm_control env, LQR", "dm_control_lqr_control_steps_per_s", "control steps/s", "dm_control_lqr_overhead_ratio", "x floor"),
     ("dm_control env, LQR+NeuroDOB", "dm_control_neurodob_control_steps_per_s", "control steps/s", "dm_control_neurodob_overhead_ratio", "x floor"),
+    ("  with the Python plant step, LQR", "dm_control_python_plant_lqr_overhead_ratio", "x floor",
+     "dm_control_python_plant_over_compiled_lqr", "x compiled plant step"),
+    ("  with the Python plant step, NeuroDOB", "dm_control_python_plant_neurodob_overhead_ratio", "x floor",
+     "dm_control_python_plant_over_compiled_neurodob", "x compiled plant step"),
     ("NeuroDOB step (folded runtime)", "neurodob_inference_us", "us/step", "neurodob_mlp_run_us", "us MLP only"),
     ("NeuroDOB torch eager, batch 1", "torch_eager_batch1_us", "us/step", "torch_over_runtime", "x runtime"),
     ("training, ~50k samples", "training_s_per_epoch", "s/epoch", "training_rows", "train rows"),
