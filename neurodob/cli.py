@@ -92,11 +92,25 @@ def _escape_unencodable_output() -> None:
                 pass
 
 
+def _honour_interrupts() -> None:
+    """Ctrl-C (SIGINT) ends every command with exit 130, one line and nothing half-written, even when the
+    parent started it with SIGINT ignored: a script's background job (``neurodob ... &``) inherits an ignored
+    SIGINT from the non-interactive shell, and Python then leaves it ignored, so the run could not be stopped."""
+    import signal
+
+    try:
+        if not callable(signal.getsignal(signal.SIGINT)):   # SIG_IGN or SIG_DFL: Python's handler instead
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    except (ValueError, OSError):   # not the main thread of the interpreter: its signals are not ours
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     from neurodob.gl import choose_backend
 
     choose_backend()  # MUJOCO_GL=egl only when it is unset and no display is present: never forced
     _escape_unencodable_output()
+    _honour_interrupts()
     from neurodob.errors import QUIET_MUJOCO_ENV, NeurodobError, one_line
 
     try:

@@ -51,8 +51,22 @@ def os_cause(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+_TMP_ROOM = 32   # bytes a temp name adds to its prefix: the PID, mkstemp's 8 random characters, the suffix
+
+
 def _tmp_prefix(path: Path) -> str:
-    return f".{path.name}."
+    """``.NAME.``; for a name too long to take the temp name's additions within the file system's limit (a
+    legal 250-byte output name), ``.HEAD~DIGEST.``: the name cut to fit and 12 hex digits of its SHA-256."""
+    name = path.name
+    raw = name.encode("utf-8", "surrogateescape")
+    limit = _name_max(path.parent) if path.parent.is_dir() else 255
+    if len(raw) + 2 + _TMP_ROOM <= limit:
+        return f".{name}."
+    import hashlib
+
+    digest = hashlib.sha256(raw).hexdigest()[:12]
+    head = raw[:max(0, limit - 2 - _TMP_ROOM - 13)].decode("utf-8", "ignore")   # whole characters only
+    return f".{head}~{digest}."
 
 
 def temp_path(path: str | os.PathLike, suffix: str = _TMP_SUFFIX) -> Path:

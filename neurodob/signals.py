@@ -27,3 +27,30 @@ N_OBS = len(OBS_NAMES)
 (E_Y, E_Y_DOT, E_PSI, E_PSI_DOT, SPEED, YAW_RATE, CURVATURE, CURVATURE_PREVIEW, STEER_APPLIED, S, X, Y, PSI,
  V_Y, TIME) = range(N_OBS)
 ERROR_STATE = slice(E_Y, E_PSI_DOT + 1)  # obs[ERROR_STATE] is the bicycle-model state x
+
+
+def check_observation(obs, who: str = "controller.step(obs)"):
+    """``obs`` if it is the observation vector (1-D, :data:`N_OBS` real numbers), else one
+    :class:`~neurodob.errors.InputError` line naming ``who`` and the layout (``step(np.zeros(2))`` gave an
+    IndexError deep in a controller). Cheap enough for a controller's reset or first step."""
+    import numpy as np
+
+    from neurodob.errors import InputError
+
+    shape = getattr(obs, "shape", None)
+    kind = getattr(getattr(obs, "dtype", None), "kind", None)
+    if shape == (N_OBS,) and kind in ("f", "i", "u"):
+        return obs
+    if shape is None and isinstance(obs, (list, tuple)):
+        try:
+            arr = np.asarray(obs, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is not None and arr.shape == (N_OBS,):
+            return arr
+        shape = (len(obs),)
+    got = f"shape {tuple(shape)}" if shape is not None else type(obs).__name__
+    if shape == (N_OBS,):
+        got = f"dtype {obs.dtype}"
+    raise InputError(f"{who}: expected the observation vector of neurodob.signals, {N_OBS} real numbers "
+                     f"({', '.join(OBS_NAMES[:4])}, ..., {OBS_NAMES[-1]}); got {got}")

@@ -272,6 +272,14 @@ DATASET_CASES.update({
                               ["'e_y'", "not numeric", "bool"]),
     "i25-types-uint64-max": (lambda p: _npz(p, **{**synthetic_columns(), "s_m": np.full(600, 2**64 - 1, np.uint64)}),
                              ["'s_m'", "2**53"]),
+    # class "numbers": a time step of 1e300 s is not a control log, one of 5e-324 s would resample onto an
+    # astronomically long grid
+    "i25-numbers-time-step-1e300": (lambda p: D.save_dataset(p, _cols(time_s=np.arange(600) * 1e300)),
+                                    ["time_s", "1e+300 s", "out of range", "[0.0001, 1] s"]),
+    "i25-numbers-time-step-5e-324": (lambda p: D.save_dataset(p, _cols(time_s=np.arange(600) * 5e-324)),
+                                     ["time_s", "4.94066e-324 s", "out of range", "[0.0001, 1] s"]),
+    "i25-numbers-time-step-10s": (lambda p: D.save_dataset(p, _cols(time_s=np.arange(600) * 10.0)),
+                                  ["time_s", "steps by 10 s", "[0.0001, 1] s"]),
 })
 
 
@@ -678,8 +686,10 @@ def test_d1_a_broken_pipe_to_ffmpeg_is_an_error(tmp_path, monkeypatch):
     assert not out.exists() and not temp_leftovers(tmp_path)
 
 
-def _subprocess(argv, cwd, limit_bytes=None, **kw):
+def _subprocess(argv, cwd, limit_bytes=None, ignore_sigint=False, **kw):
     def pre():
+        if ignore_sigint:   # as a non-interactive shell starts a background job
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         if limit_bytes is not None:
             import resource
 
@@ -856,21 +866,28 @@ def _wait_for(pred, timeout=120.0):
     return False
 
 
-@pytest.mark.parametrize("command", ["train", "collect"])
-def test_ctrl_c_exits_130_with_one_line_and_nothing_left(tmp_path, command):
+@pytest.mark.parametrize("command, parent", [("train", "default"), ("collect", "default"), ("evaluate", "default"),
+                                             ("collect", "ignores-sigint"), ("evaluate", "ignores-sigint")])
+def test_ctrl_c_exits_130_with_one_line_and_nothing_left(tmp_path, command, parent):
+    """Ctrl-C (SIGINT) mid-run: exit 130 within seconds, one line, nothing left. i25-budget: also when the
+    parent started the command with SIGINT ignored (a script's background job, ``neurodob ... &``: the run
+    went on to its end, exit 0)."""
     D.save_dataset(tmp_path / "d.npz", synthetic_columns(3000), {"road": "synthetic"})
     (tmp_path / "long.yaml").write_text("name: long\nsegments:\n  - {length_m: 9000, curvature_start_1pm: 0.001, "
                                         "curvature_end_1pm: 0.001}\n")
     (tmp_path / "slow.yaml").write_text("max_epochs: 1000000\nearly_stop_patience: 1000000\n")
     argv = {"train": ["train", "--data", "d.npz", "--out", "m.pt", "--config", "slow.yaml", "--quiet"],
-            "collect": ["collect", "--road", "long.yaml", "--out", "c.npz"]}[command]
+            "collect": ["collect", "--road", "long.yaml", "--out", "c.npz"],
+            "evaluate": ["evaluate", "--road", "long.yaml", "--controller", "lqr", "--json"]}[command]
     before = snapshot(tmp_path)
-    p = _subprocess(argv, tmp_path)
+    p = _subprocess(argv, tmp_path, ignore_sigint=parent == "ignores-sigint")
     assert _wait_for(lambda: _cpu_s(p.pid) > 5.0 or p.poll() is not None)  # imports done, working
     assert p.poll() is None, "finished before the interrupt"
+    t0 = time.time()
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130 and err.strip().splitlines() == [f"neurodob {command}: interrupted"], err
+    assert time.time() - t0 < 30.0   # seconds, not the rest of the run (it went on to its end)
     assert snapshot(tmp_path) == before
 
 
@@ -1191,6 +1208,35 @@ def test_i25_numbers_the_stability_api_refuses_an_overflowing_bound():
         with pytest.raises(InputError, match="out of range"):
             stability_report(m, K, eps1, eps2)
     assert stability_report(m, K, 1.0, 10.0)["schur"]
+
+
+@pytest.mark.parametrize("obs", [np.zeros(2), np.zeros((15, 1)), np.zeros(15, complex), np.zeros(15, bool), "0.1",
+                                 None, [0.0] * 3])
+def test_i25_api_an_observation_of_the_wrong_shape_is_one_line(obs):
+    """``neurodob.signals.check_observation``: what a controller's reset or first step calls on its
+    observation (``LQRController.step(np.zeros(2))`` gave an IndexError)."""
+    from neurodob.errors import InputError
+    from neurodob.signals import N_OBS, check_observation
+
+    with pytest.raises(InputError, match=rf"LQR.step\(obs\): expected the observation vector of neurodob.signals, "
+                                         rf"{N_OBS} real numbers .*; got "):
+        check_observation(obs, "LQR.step(obs)")
+    ok = np.zeros(N_OBS)
+    assert check_observation(ok) is ok and check_observation([0.0] * N_OBS).shape == (N_OBS,)
+
+
+@pytest.mark.parametrize("name_bytes", [250, 255])
+def test_i25_io_a_legal_long_output_name_is_written(tmp_path, name_bytes):
+    """A name of up to 255 bytes (the file system's limit) is written: the temp name beside it is shortened
+    (it was the name plus 22 bytes: "File name too long"); nothing else is left."""
+    out = tmp_path / ("\u00e9" * ((name_bytes - 4) // 2) + "a" * ((name_bytes - 4) % 2) + ".npz")
+    assert len(out.name.encode()) == name_bytes
+    res = cli(["collect", "--road", "map1", "--duration", "1", "--out", out])
+    assert res.rc == 0, res.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name] and not temp_leftovers(tmp_path)
+    assert D.load_dataset(out).columns["time_s"].size > 50
+    longer = tmp_path / ("b" * 252 + ".npz")
+    assert_refused(cli(["collect", "--road", "map1", "--duration", "1", "--out", longer]), str(longer), "too long")
 
 
 def test_a_sigkilled_sweep_resumes_to_the_serial_results_and_its_lock_is_taken_over(tmp_path):

@@ -22,7 +22,8 @@ Preprocessing (:func:`preprocess`), applied per dataset file and per continuous 
    episode, a logger restart) or jumps by more than :data:`MAX_GAP_STEPS` (1.5) nominal steps (the
    nominal step is the median step): a gap is never bridged by interpolation. Time that goes back or
    repeats at more than :data:`MAX_TIME_BREAK_SHARE` (1 %) of the steps, or never increases, is not a
-   time series: the file is refused, naming the first such row (rows counted from 0). Rows are never
+   time series: the file is refused, naming the first such row (rows counted from 0). The nominal step
+   must lie in :data:`TIME_STEP_RANGE_S` (1e-4 to 1 s), checked when a file is loaded. Rows are never
    re-ordered. A segment whose steps deviate from the nominal by more than 1 % is resampled onto a
    uniform grid by linear interpolation. Rows with a non-finite value in any used column are dropped.
 2. *Outlier removal*: with the target ``delta_c = delta_d - delta_lqr``, a row is dropped when its
@@ -52,12 +53,13 @@ from neurodob.learning.features import check_features_available, feature_matrix,
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "LEGACY_COLUMNS", "COLUMNS", "REQUIRED_COLUMNS", "COLUMN_UNITS",
            "Dataset", "package_versions", "save_dataset", "load_dataset", "preprocess", "Preprocessed",
-           "standardisation", "segments"]
+           "standardisation", "segments", "TIME_STEP_RANGE_S"]
 
 FORMAT = "neurodob-dataset"
 MIN_ROWS = 2                 # a dataset file holds at least this many rows
 MAX_GAP_STEPS = 1.5          # a time step longer than this many nominal steps starts a new segment
 MAX_TIME_BREAK_SHARE = 0.01  # time going back or repeating at more of the steps than this: refused
+TIME_STEP_RANGE_S = (1e-4, 1.0)  # the nominal (median) time step of a dataset [s]: 10 kHz to 1 Hz
 FORMAT_VERSION = 2
 LEGACY_COLUMNS = {1: {"kappa_1pm": "curvature_1pm", "kappa_preview_1pm": "curvature_preview_1pm"}}  # version: old -> new
 COLUMNS = ("time_s", "s_m", "curvature_1pm", "speed_mps", "e_y", "e_y_dot", "e_psi", "e_psi_dot",
@@ -125,6 +127,27 @@ def _check_columns(columns: Mapping[str, np.ndarray], where: str) -> dict[str, n
     if missing:
         raise InputError(f"{where}: missing column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}")
     return out
+
+
+def _check_time_base(time_s: np.ndarray, where: str) -> None:
+    """At load: the nominal step of a time base in order (what :func:`segments` accepts) in range; one out of
+    order is left to :func:`segments`, which names its first bad row."""
+    dt = np.diff(time_s)
+    ok = np.isfinite(dt)
+    if np.count_nonzero(ok & (dt <= 0)) > MAX_TIME_BREAK_SHARE * len(dt):
+        return
+    good = dt[ok & (dt > 0)]
+    if len(good):
+        _check_time_step(float(np.median(good)), where)
+
+
+def _check_time_step(nominal_s: float, where: str) -> None:
+    """The nominal (median) time step in :data:`TIME_STEP_RANGE_S`, else one InputError line (a step of
+    5e-324 s would make the resampling grid astronomically long, one of 1e300 s is not a control log)."""
+    lo, hi = TIME_STEP_RANGE_S
+    if not lo <= nominal_s <= hi:
+        raise InputError(f"{where}: time_s steps by {nominal_s:.6g} s (the median step), out of range; "
+                         f"allowed [{lo:g}, {hi:g}] s")
 
 
 def save_dataset(path: str | Path, columns: Mapping[str, np.ndarray], metadata: Mapping | None = None) -> Path:
@@ -255,6 +278,7 @@ def load_dataset(path: str | Path) -> Dataset:
     cols = _check_columns(columns, str(p))
     if len(next(iter(cols.values()))) < MIN_ROWS:
         raise InputError(f"{p}: dataset has {len(next(iter(cols.values())))} row(s); needs at least {MIN_ROWS}")
+    _check_time_base(cols["time_s"], str(p))
     return Dataset(cols, meta, str(p))
 
 
@@ -277,6 +301,7 @@ def segments(time_s: np.ndarray, max_gap_steps: float = MAX_GAP_STEPS, where: st
         raise InputError(f"{where}: time_s goes back or repeats at {len(back)} of {len(dt)} steps (first at row {i}: "
                          f"{t[i]:.6g} s after {t[i - 1]:.6g} s); rows must be in time order")
     nominal = float(np.median(good))
+    _check_time_step(nominal, where)
     breaks = np.flatnonzero(~(np.isfinite(dt) & (dt > 0) & (dt <= max_gap_steps * nominal))) + 1
     edges = [0, *breaks.tolist(), len(t)]
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
