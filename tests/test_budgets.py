@@ -182,3 +182,18 @@ def test_i25_budget_a_sweep_of_a_million_runs_is_refused_by_count(tmp_path):
                  f"seeds: [{', '.join(map(str, range(1001)))}]\nspeeds_kmh: [{', '.join(str(40 + i) for i in range(100))}]\n")
     assert_refused(cli(["sweep", f, "--out", tmp_path / "out", "--executor", "serial", "--quiet"]), str(f),
                    "100100 runs", "at most 100000")
+
+
+def test_i25_budget_the_head_of_a_road_is_the_road_to_the_bit():
+    """``road_head``: the whole segments a run can reach; its grid is the full road's prefix, bit for bit."""
+    from neurodob.road.geometry import Road, load_road, road_head
+
+    full = load_road("map1")
+    head = Road(road_head(full, 300.0))
+    n = len(head.s_m)
+    assert 300.0 <= head.length_m < full.length_m and len(head.spec.segments) < len(full.spec.segments)
+    for name in ("s_m", "x_m", "y_m", "psi_rad", "curvature_1pm", "z_m"):
+        assert np.array_equal(getattr(head, name), getattr(full, name)[:n]), name
+    s = np.linspace(0.0, head.length_m - 1e-6, 777)
+    assert all(np.array_equal(a, b) for a, b in zip(head.position(s, 0.7), full.position(s, 0.7)))
+    assert road_head(full, 1e6) is full.spec and road_head(load_road("rough"), 10.0) is load_road("rough").spec

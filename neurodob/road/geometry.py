@@ -80,7 +80,7 @@ __all__ = [
     "ROAD_DIR", "RoadSegment", "RoadSpec", "RoadRoughness", "Road", "FrenetTracker", "RoadGeneratorParams",
     "load_road", "load_road_spec", "builtin_road_names", "generate_road", "generate_road_spec",
     "straight_road", "circle_road", "road_spec_to_yaml", "save_road_spec", "wrap_angle", "MAX_ROAD_SEGMENTS",
-    "ROAD_BUDGET", "road_grid_nodes", "road_table_bytes", "check_road_budget",
+    "ROAD_BUDGET", "road_grid_nodes", "road_table_bytes", "check_road_budget", "road_head",
 ]
 
 ROAD_DIR = DATA_DIR / "roads"
@@ -786,6 +786,26 @@ def generate_road_spec(params: RoadGeneratorParams, seed: int | np.random.SeedSe
         acc += L
     return RoadSpec(segments=tuple(out), name=params.name, lane_width_m=params.lane_width_m,
                     friction=params.friction)
+
+
+def road_head(road: "Road | RoadSpec", length_m: float) -> RoadSpec:
+    """The first whole segments of ``road`` that reach ``length_m`` [m] (all of them if the road is shorter):
+    what a run that cannot get further needs (a 1 s run at <= 60 m/s, its preview and speed profile: a few
+    hundred metres). Whole segments, so the grid and every position on the head are the full road's to
+    the bit; the name is kept. A road with roughness is returned whole: its random field is drawn over the
+    road's whole length, so a shorter road would have another surface. A caller that knows how far its run
+    can go builds ``Road(road_head(spec, reach_m))`` instead of the whole road (a 1 s run on a 200 km road)."""
+    spec = road.spec if isinstance(road, Road) else road
+    check_range("length_m", length_m, 0.0, 1e9, lo_open=True)
+    if spec.roughness is not None:
+        return spec
+    segs, total = [], 0.0
+    for seg in spec.segments:
+        segs.append(seg)
+        total += float(seg.length_m)
+        if total >= length_m:
+            break
+    return spec if len(segs) == len(spec.segments) else dataclasses.replace(spec, segments=tuple(segs))
 
 
 def generate_road(params: RoadGeneratorParams, seed: int | np.random.SeedSequence) -> Road:
