@@ -18,7 +18,7 @@ LOADERS = ("load_plant", "load_road", "load_driver")
 # where a name may become an object: the loaders' own modules, the registry, the top floor, the task factories
 EDGE = ("neurodob/vehicle/plant_config.py", "neurodob/road/geometry.py", "neurodob/controllers/driver.py",
         "neurodob/controllers/registry.py", "neurodob/experiments/", "neurodob/commands/", "neurodob/cli.py",
-        "tasks/",
+        "neurodob/tasks/", "tasks/",
         "neurodob/road/visual.py")  # road layer, owned by the road branch: takes what load_road takes
 
 
