@@ -795,5 +795,5 @@ def _load_sensor_profile(sensors):
 TASK_PARAMETERS = tuple(n for n in inspect.signature(LaneKeeping.__init__).parameters
                         if n not in ("self", "random", "road_params"))
 
-__all__ = ["SUITE", "Physics", "LaneKeeping", "OBS_KEYS", "TASK_PARAMETERS", "BENCHMARK_START", "reward", "car_half_width_m", "LOW_FRICTION_MU", "CROSSWIND",
-           "RANDOM_ROAD"]
+__all__ = ["SUITE", "Physics", "LaneKeeping", "OBS_KEYS", "TASK_PARAMETERS", "BENCHMARK_START", "reward",
+           "car_half_width_m", "LOW_FRICTION_MU", "CROSSWIND", "RANDOM_ROAD", "MAX_PREVIEW_WINDOW_STEPS"]
