@@ -81,16 +81,23 @@ def _plot(summ: dict, path: Path, title: str) -> Path:
     gb = summ["group_by"]
     bar_key = gb[0]
     x_key = gb[1] if len(gb) > 1 else None
+    # the sensor profile is never pooled: it joins the bar's label (controller / sensors)
+    split = "sensors" if "sensors" in gb[2:] else None
+
+    def bar_of(r) -> str:
+        b = str(r[bar_key])
+        return b if split is None else f"{b} / {r[split] or 'true state'}"
+
     rows = [r for r in summ["rows"] if "rmse_e_y_m" in r]
     xs = sorted({str(r[x_key]) for r in rows}) if x_key else [""]
-    bars = sorted({str(r[bar_key]) for r in rows})
+    bars = sorted({bar_of(r) for r in rows})
     width = 0.8 / max(len(bars), 1)
     fig, ax = plt.subplots(figsize=(max(5.0, 1.2 * len(xs) * max(len(bars), 1) * 0.6 + 2), 4))
     for j, b in enumerate(bars):
         means, stds = [], []
         for x in xs:
-            # further group keys are pooled by averaging their means
-            sel = [r for r in rows if str(r[bar_key]) == b and (x_key is None or str(r[x_key]) == x)]
+            # further group keys (but the sensors) are pooled by averaging their means
+            sel = [r for r in rows if bar_of(r) == b and (x_key is None or str(r[x_key]) == x)]
             means.append(np.mean([r["rmse_e_y_m"]["mean"] for r in sel]) if sel else np.nan)
             stds.append(np.mean([r["rmse_e_y_m"]["std"] for r in sel]) if sel else 0.0)
         pos = np.arange(len(xs)) + (j - (len(bars) - 1) / 2) * width
@@ -100,7 +107,7 @@ def _plot(summ: dict, path: Path, title: str) -> Path:
     ax.set_xlabel(x_key or "")
     ax.set_ylabel("RMSE of e_y [m]")
     ax.set_title(f"{title}: lateral error per {bar_key}" + (f" and {x_key}" if x_key else ""))
-    ax.legend(title=bar_key, fontsize="small")
+    ax.legend(title=bar_key if split is None else f"{bar_key} / sensors", fontsize="small")
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
