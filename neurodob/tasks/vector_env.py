@@ -1,5 +1,6 @@
 """N cars in one process: a Gymnasium ``VectorEnv`` of a lane-keeping task, and a batched array API.
 
+>>> import numpy as np
 >>> from neurodob.tasks.vector_env import LaneKeepingVectorEnv
 >>> vec = LaneKeepingVectorEnv("map2", num_envs=64, task_kwargs={"time_limit": 20.0})
 >>> obs, info = vec.reset(seed=0)                     # car i seeded with 0 + i
@@ -29,10 +30,12 @@ reward 0, ``terminated`` and ``truncated`` False. The episode seed continues the
 env's ``reset()`` without a seed. ``terminated``: the episode ended with discount 0 (left the lane, diverged,
 stopped); ``truncated``: with discount 1 (the time limit or the end of the road).
 
-Cost: on a loaded 2-core machine (thread CPU time, N = 64, map2) a car-step of :meth:`step_arrays` takes
-1.08-1.10x a bare ``Plant.step`` + ``Plant.observation`` of the same plants (1.31-1.33x ``Plant.step`` alone):
-the lean loop inlines the task's hooks for the nine plain observations without sensors or an acceleration
-command; other options take the general loop (the task's own hooks per car).
+Cost (:func:`measure_overhead`: thread CPU time, map2, alternating chunks on a shared 2-core machine at load
+6-10): a car-step of :meth:`step_arrays` takes 1.10-1.12x a bare ``Plant.step`` + ``Plant.observation`` of the
+same plants at N = 64 (1.19x at N = 8). The lean loop inlines the task's hooks for the nine plain observations
+without sensors or an acceleration command; other options take the general loop (the task's own hooks per
+car). A reset (autoreset included) costs about 0.3 ms; on ``random_road`` it also builds the car on its new
+road (a new MuJoCo model, about half a second).
 
 Batched array API: :meth:`step_arrays` (the same as :meth:`step` without the info dict), :meth:`signals`
 (the (N, :data:`neurodob.signals.N_OBS`) signals neurodob controllers read, through the task's sensors),
