@@ -12,7 +12,7 @@ order of :data:`tasks.lane_keeping.OBS_KEYS` (e_y, e_y_dot, e_psi, e_psi_dot, sp
 curvature, curvature_preview, steer_applied; with ``task_kwargs={"longitudinal_control": True}`` also
 speed_set, shape (10,)); ``action_space`` a ``Box`` of the task's action spec: shape (1,) bounded by the
 steering actuator's range, or with longitudinal control shape (2,), [road-wheel angle [rad],
-acceleration command [m/s^2]] (:mod:`tasks.lane_keeping`). ``terminated`` is True when the dm_env episode ends with discount 0 (the
+acceleration command [m/s^2]] (:mod:`neurodob.tasks.lane_keeping`). ``terminated`` is True when the dm_env episode ends with discount 0 (the
 car left its lane, or the physics diverged); ``truncated`` when it ends with discount 1 (time limit
 or end of road). ``info`` holds ``termination`` (the reason, or None), ``time_s``, ``discount`` and
 ``signals`` (the full :mod:`neurodob.signals` vector a neurodob controller reads: through the task's

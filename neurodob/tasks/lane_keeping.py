@@ -124,7 +124,7 @@ from neurodob.controllers.speed import ACCEL_RANGE_MPS2
 from neurodob.errors import InputError, show_value
 from neurodob.vehicle.plant import PREVIEW_TIME_S, Plant, PlantDivergence
 from neurodob.vehicle.plant_config import KMH, PlantConfig, load_plant
-from neurodob.road.geometry import Road, RoadGeneratorParams, RoadSpec, generate_road, load_road
+from neurodob.road.geometry import Road, RoadGeneratorParams, generate_road, load_road
 
 _CONTROL_TIMESTEP = 0.01          # [s]; the plant's simulation.control_timestep_s must agree
 _DEFAULT_PREVIEW_S = PREVIEW_TIME_S  # curvature preview ahead of the car [s of travel]

@@ -194,7 +194,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
         terminated = [False] * n
         truncated = [False] * n
         vals = [None] * n
-        steps, needs_reset, limit, nsub = self._steps, self._needs_reset, self._step_limit, self._n_sub_steps
+        steps, needs_reset, limit = self._steps, self._needs_reset, self._step_limit
         normalised = self._normalised
         isfinite = math.isfinite
         exp = math.exp
