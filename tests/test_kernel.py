@@ -247,3 +247,29 @@ def test_the_plant_falls_back_to_python_where_the_kernel_does_not_reach(monkeypa
     assert "step path" in Plant(cfg, load_road("map1"), step_path="python").kernel_fallback_reason
     monkeypatch.setenv("NEURODOB_KERNEL", "0")
     assert Plant(cfg, load_road("map1"))._fast is None
+
+
+def test_the_radial_tyre_on_flat_ground_compiles_bit_for_bit_and_carries_the_static_loads():
+    """tyre.flat_road_vertical: radial_spring -- the wheels touch nothing, the radial spring carries the car."""
+    from neurodob.errors import ConfigError
+    from neurodob.vehicle.plant import static_loads_n
+
+    cfg = load_plant("default").replace(**GUSTS, **{"tyre.flat_road_vertical": "radial_spring"})
+    p = Plant(cfg, load_road("map2"))
+    assert p.ground is not None and p.contact is None and p.kernel_fallback_reason is None
+    assert p.substeps.path == "c" and python_twin(p).substeps.path == "python"
+    a, b = both(make_controller("lqr-ff-dob", plant=cfg), p, duration_s=60.0, seed=3)
+    assert_identical(a, b)
+    # after the start transient the tyres carry the car: each axle its static load within 0.5 % (the gusts and
+    # the curves move load from side to side), all four the car's weight within 0.1 %
+    fz = a.tyre[200:300, 3].mean(axis=0)
+    f0 = static_loads_n(cfg)
+    assert fz[:2].sum() == pytest.approx(f0[:2].sum(), rel=5e-3) and fz[2:].sum() == pytest.approx(f0[2:].sum(), rel=5e-3)
+    assert fz.sum() == pytest.approx(f0.sum(), rel=1e-3)
+    # the plane contact and the radial tyre drive the same car: e_y RMS (about 1.3 mm here) within 0.2 mm
+    plane = rollout(make_controller("lqr-ff-dob", plant=cfg), plant=Plant(load_plant("default").replace(**GUSTS),
+                                                                           load_road("map2")), duration_s=60.0, seed=3)
+    assert np.sqrt(np.mean(a.e_y_m ** 2)) == pytest.approx(np.sqrt(np.mean(plane.e_y_m ** 2)), abs=2e-4)
+    assert p.data.ncon == 0   # the wheels collide with nothing: no contact for MuJoCo to solve
+    with pytest.raises(ConfigError, match="vertical_model"):
+        load_plant("default").replace(**{"tyre.flat_road_vertical": "radial_spring", "tyre.vertical_model": "mujoco_contact"})

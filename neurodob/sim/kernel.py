@@ -195,7 +195,7 @@ def _controller(obs, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z, pk, pr
 def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn, prm, idx, st, PP, PX, buf,
              starts, signs, G, E, SS, K, DK, CI, CP, CS, W, b, w_out, w_lin, mirror, x, xm, h, z,
              pk, pr_s, pr_k, pr_start, HI, rings, cmd_ring, ahead_t, TS, TK, TDK,
-             obs, obs_log, cmd_log, tyre_log, qpos_log):
+             hub_pos, susp_axis, susp_qadr, centres, normals, gaps, obs, obs_log, cmd_log, tyre_log, qpos_log):
     """Up to ``n`` control steps of the lean runner's loop from the observation ``obs`` (already taken).
 
     Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_OFF (off road),
@@ -221,7 +221,7 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
         if u - u != 0.0:
             return k, ST_BAD_CMD, u
         if not plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm, idx, st, PP, PX,
-                           buf, starts, signs):
+                          buf, starts, signs, hub_pos, susp_axis, susp_qadr, centres, normals, gaps):
             return k, ST_DIVERGED, u
         observe_flat(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs)
         if PX[PX_TR_DONE] != 0.0:
@@ -421,8 +421,8 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
     W, bb, w_out, w_lin, mirror, x, xm, h, z = net
     k, status, u = run_loop(n, A.ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, d.xmat,
                             A.warn, t.prm, t.idx, t.state, A.PP, A.PX, A.buf, A.starts, A.signs, A.G, A.E, A.SS, A.K,
-                            A.DK, CI, CP, CS, W, bb, w_out, w_lin, mirror, x, xm, h, z, *extra, obs, obs_log, cmd_log,
-                            tyre_log, qpos_log)
+                            A.DK, CI, CP, CS, W, bb, w_out, w_lin, mirror, x, xm, h, z, *extra, *A.ground_args, obs,
+                            obs_log, cmd_log, tyre_log, qpos_log)
     A.store()   # the Python objects take the kernel's state: plant and controller continue as after a Python run
     write_ctrl(CS)
     if status == ST_BAD_CMD:

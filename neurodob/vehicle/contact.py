@@ -179,6 +179,87 @@ def _python_surface_substeps(n, model, data, sensordata, site_xmat, xfrc, prm, i
         step2(model, data)
 
 
+# ---------------------------------------------------------------------------------------- flat ground, radial tyre
+@njit(cache=True, fastmath=False)
+def flat_ground_tyre_step(qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps, sensordata, site_xmat, xfrc,
+                          prm, idx, st):
+    """The radial tyre on the flat ground plane z = 0 (``tyre.flat_road_vertical: radial_spring``): each wheel
+    centre's height is its gap, the plane's normal is +z, and :func:`contact_tyre_step` gives the forces (the
+    wheels collide with nothing: MuJoCo has no contact to solve)."""
+    wheel_centres(qpos, hub_pos, susp_axis, susp_qadr, centres)
+    for k in range(4):
+        gaps[k] = centres[k, 2]
+    contact_tyre_step(sensordata, site_xmat, xfrc, prm, idx, st, normals, gaps)
+
+
+class FlatGround:
+    """The wheels' geometry and buffers for :func:`flat_ground_tyre_step` (a flat road or open ground with the
+    radial tyre): hub offsets, suspension axes and addresses, the wheel centres, the normals (+z), the gaps."""
+
+    def __init__(self, model: mujoco.MjModel):
+        hubs = [model.body(f"{k}_hub").id for k in CORNERS]
+        if not all(np.allclose(model.body_quat[b], (1.0, 0.0, 0.0, 0.0)) for b in hubs):
+            raise ValueError("flat ground: the hubs must be aligned with the chassis")
+        joints = [model.joint(f"{k}_suspension").id for k in CORNERS]
+        self.hub_pos = np.array([model.body_pos[b] for b in hubs], dtype=np.float64)
+        self.susp_axis = np.array([model.jnt_axis[j] for j in joints], dtype=np.float64)
+        self.susp_qadr = np.array([model.jnt_qposadr[j] for j in joints], np.int64)
+        self.centres = np.zeros((4, 3))
+        self.normals = np.zeros((4, 3))
+        self.normals[:, 2] = 1.0
+        self.gaps = np.zeros(4)
+
+    def arrays(self) -> tuple:
+        return self.hub_pos, self.susp_axis, self.susp_qadr, self.centres, self.normals, self.gaps
+
+    def copy(self) -> "FlatGround":
+        new = object.__new__(FlatGround)
+        new.__dict__.update(self.__dict__)
+        new.centres, new.gaps = self.centres.copy(), self.gaps.copy()
+        return new
+
+
+@njit(cache=True)
+def _c_flat_substeps(n, step1, step2, model_ptr, data_ptr, qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps,
+                     sensordata, site_xmat, xfrc, prm, idx, st):
+    for _ in range(n):
+        tyre.call_md(step1, model_ptr, data_ptr)
+        flat_ground_tyre_step(qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps, sensordata, site_xmat, xfrc,
+                              prm, idx, st)
+        tyre.call_md(step2, model_ptr, data_ptr)
+
+
+def _python_flat_substeps(n, model, data, qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps, sensordata,
+                          site_xmat, xfrc, prm, idx, st):
+    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+    for _ in range(n):
+        step1(model, data)
+        flat_ground_tyre_step(qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps, sensordata, site_xmat, xfrc,
+                              prm, idx, st)
+        step2(model, data)
+
+
+class FlatRadialSubstepLoop(SubstepLoop):
+    """:class:`~neurodob.vehicle.tyre.SubstepLoop` on flat ground with the radial tyre (:func:`flat_ground_tyre_step`).
+    The C path calls libmujoco by address from cached compiled code; both paths give the same results."""
+
+    def __init__(self, model, data, tyres, ground: FlatGround, path: str | None = None):
+        self.ground = ground
+        super().__init__(model, data, tyres, path)
+
+    def _loops(self):
+        addr = tyre.step_addresses()
+        if addr is None:
+            return None, _python_flat_substeps
+
+        def c_loop(n, model_ptr, data_ptr, *arrays, _a=addr):
+            _c_flat_substeps(n, _a[0], _a[1], model_ptr, data_ptr, *arrays)
+        return c_loop, _python_flat_substeps
+
+    def _arrays(self, model, data, tyres) -> tuple:
+        return (data.qpos,) + self.ground.arrays() + super()._arrays(model, data, tyres)
+
+
 class SurfaceSubstepLoop(SubstepLoop):
     """:class:`~neurodob.vehicle.tyre.SubstepLoop` on a 3-D road: each physics step first lays the
     contact planes, and the tyre forces act in them (the module docstring). Same two paths."""

@@ -25,7 +25,8 @@ from neurodob.config import PACKAGE_DIR
 from neurodob import signals as S
 from neurodob.vehicle.actuator import SteeringChain
 from neurodob.vehicle.aero import Aero
-from neurodob.vehicle.contact import RoadContact, SurfaceSubstepLoop, add_contact_surface, needs_surface, observe_3d
+from neurodob.vehicle.contact import (FlatGround, FlatRadialSubstepLoop, RoadContact, SurfaceSubstepLoop,
+                                     add_contact_surface, needs_surface, observe_3d)
 from neurodob.vehicle.driveline import Driveline
 from neurodob.vehicle.steering import wheel_angles
 from neurodob.errors import QUIET_MUJOCO_ENV, InputError, NeurodobError, require_type, show_value
@@ -178,7 +179,17 @@ def build_spec(cfg: PlantConfig, road: Road | None = None) -> mujoco.MjSpec:
         add_road_to_spec(spec, road)
         if needs_surface(road):
             add_contact_surface(spec, road, mujoco_contact=cfg.tyre.vertical_model == "mujoco_contact")
+    if flat_radial(cfg, road):   # the radial tyre carries the car: the wheels touch nothing
+        for corner in CORNERS:
+            wheel = spec.geom(f"{corner}_wheel")
+            wheel.contype = wheel.conaffinity = 0
     return spec
+
+
+def flat_radial(cfg: PlantConfig, road: Road | None) -> bool:
+    """Whether the plant of ``cfg`` on ``road`` (None: open ground) stands on the flat ground on its radial tyres
+    (``tyre.flat_road_vertical: radial_spring``) instead of MuJoCo's ground contact."""
+    return cfg.tyre.flat_road_vertical == "radial_spring" and not needs_surface(road)
 
 
 def quiet_mujoco_warnings() -> None:
@@ -263,6 +274,7 @@ class Plant:
         self._bind_views()
         # a 3-D or split-mu road: contact planes under the wheels, mu per wheel (the substep loop sets it)
         self.contact = RoadContact(self.model, road) if needs_surface(road) else None
+        self.ground = FlatGround(self.model) if flat_radial(cfg, road) else None   # flat ground, radial tyre
         self._road_3d = road is not None and not road.is_flat
         self._varying_mu = (self.contact is None and road is not None
                             and len(set(road.friction_at(road.segment_start_m).tolist())) > 1)
@@ -301,6 +313,8 @@ class Plant:
         return CompiledPlantStep(self) if self.kernel_fallback_reason is None else None
 
     def _substep_loop(self, path):
+        if self.ground is not None:
+            return FlatRadialSubstepLoop(self.model, self.data, self.tyres, self.ground, path)
         if self.contact is None:
             return SubstepLoop(self.model, self.data, self.tyres, path)
         return SurfaceSubstepLoop(self.model, self.data, self.tyres, self.contact, path)
@@ -334,6 +348,7 @@ class Plant:
         new._bind_views()
         new.tyres = self.tyres.copy()
         new.contact = self.contact.copy() if self.contact is not None else None
+        new.ground = self.ground.copy() if self.ground is not None else None
         new.substeps = new._substep_loop(self.substeps.path)
         new.steering = _copy.deepcopy(self.steering)
         new.speed_hold = _copy.deepcopy(self.speed_hold)

@@ -79,10 +79,15 @@ class TyreConfig(Checked):
     slip_point: Literal["wheel_centre", "contact_patch"] = "contact_patch"
     # the tyre's vertical force on a 3-D road (neurodob.vehicle.contact): a radial spring-damper in the
     # road-surface kernel (wheel_radius_m is the loaded radius at the static load), or MuJoCo's soft
-    # contact with the laid plane. Flat roads of uniform friction always use MuJoCo's ground contact.
+    # contact with the laid plane. Flat roads of uniform friction use MuJoCo's ground contact unless
+    # flat_road_vertical is radial_spring.
     vertical_model: Literal["radial_spring", "mujoco_contact"] = "radial_spring"
     radial_stiffness_npm: float = bounded(2.0e5, 2.0e4, 2.0e6)  # tyre vertical stiffness [N/m]
     radial_damping_nspm: float = bounded(150.0, 0.0, 1.0e4)     # tyre vertical damping [N s/m]
+    # flat roads of uniform friction and open ground: MuJoCo's contact with the ground plane (the default), or
+    # the radial spring on the flat ground too (neurodob.vehicle.contact.flat_ground_tyre_step; the wheels then
+    # collide with nothing, so the physics step has no contact to solve; needs vertical_model: radial_spring)
+    flat_road_vertical: Literal["mujoco_contact", "radial_spring"] = "mujoco_contact"
 
 
 @dataclass(frozen=True)
@@ -206,6 +211,9 @@ class PlantConfig(Checked):
     aero: AeroConfig = field(default_factory=AeroConfig)
 
     def _check(self):
+        if self.tyre.flat_road_vertical == "radial_spring" and self.tyre.vertical_model != "radial_spring":
+            raise ConfigError("needs tyre.vertical_model: radial_spring (the radial spring it puts on flat ground)",
+                              field="tyre.flat_road_vertical", value="radial_spring")
         if self.driveline.wheel_spin and self.tyre.model != "magic_formula":
             raise ConfigError("needs tyre.model: magic_formula (longitudinal slip has no linear tyre)",
                               field="driveline.wheel_spin", value=True)

@@ -18,17 +18,16 @@ in as integers (:func:`call_md`), so nothing process-specific is baked into the 
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 
 import numpy as np
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from neurodob import signals as S
 from neurodob.road.surface import project_2d
-from neurodob.vehicle.tyre import P_FX_CMD, S_FZ, tyre_step
+from neurodob.vehicle.contact import flat_ground_tyre_step
+from neurodob.vehicle.tyre import P_FX_CMD, S_FZ, call_md, step_addresses, tyre_step
 
 KERNEL_ENV = "NEURODOB_KERNEL"   # "0" (or "python", "off") keeps the plant and the lean runner on Python code
 
@@ -36,40 +35,12 @@ KERNEL_ENV = "NEURODOB_KERNEL"   # "0" (or "python", "off") keeps the plant and 
 (PP_MAX_STEER, PP_LAG_K, PP_MAX_STEP, PP_N_DELAY, PP_ACK, PP_TRACK, PP_WHEELBASE, PP_KP, PP_KI, PP_RR_FORCE,
  PP_RR_COEF, PP_TS, PP_SH0, PP_SH1, PP_SH2, PP_SH3, PP_DRAG, PP_ARM_X, PP_ARM_Z, PP_AERO_ON, PP_HAS_WIND,
  PP_STEADY, PP_PEAK, PP_DUR, PP_NSUB, PP_CHASSIS, PP_A0, PP_A1, PP_PREVIEW, PP_OFF_LIMIT, PP_ROAD, PP_LAST,
- PP_MAXSTEPS, PP_LENGTH, PP_K_END, PP_END_TOL, PP_RECORD) = range(37)
-N_PP = 37
+ PP_MAXSTEPS, PP_LENGTH, PP_K_END, PP_END_TOL, PP_RECORD, PP_FLAT_RADIAL) = range(38)
+N_PP = 38
 # plant state PX (float64)
 PX_TIME, PX_STEER_OUT, PX_STEER_I, PX_SPEED_SET, PX_INTEGRAL, PX_TR_I, PX_TR_S, PX_TR_EY, PX_TR_EPSI, PX_TR_KAP, \
     PX_TR_DONE, PX_WIND_F = range(12)
 N_PX = 12
-
-
-# ------------------------------------------------------------------------------------------ MuJoCo by address
-@intrinsic
-def call_md(typingctx, fn_addr, m_addr, d_addr):
-    """Call ``void fn(const mjModel*, mjData*)`` at address ``fn_addr`` (all three are integers)."""
-    from llvmlite import ir
-
-    sig = types.void(types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fa, ma, da = args
-        vp = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
-        fn = builder.inttoptr(fa, fnty.as_pointer())
-        builder.call(fn, [builder.inttoptr(ma, vp), builder.inttoptr(da, vp)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-def step_addresses() -> tuple[int, int] | None:
-    """Addresses of libmujoco's ``mj_step1`` and ``mj_step2`` (the library the ``mujoco`` package loaded)."""
-    from neurodob.vehicle import tyre
-
-    if tyre.C_PATH_UNAVAILABLE is not None:
-        return None
-    return (ctypes.cast(tyre._mj_step1, ctypes.c_void_p).value, ctypes.cast(tyre._mj_step2, ctypes.c_void_p).value)
 
 
 # ------------------------------------------------------------------------------------------ compiled pieces
@@ -221,7 +192,7 @@ def observe_flat(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs):
 
 @njit(cache=True)
 def plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm, idx, st, PP, PX, buf,
-                starts, signs):
+               starts, signs, hub_pos, susp_axis, susp_qadr, centres, normals, gaps):
     """:meth:`neurodob.vehicle.plant.Plant.step` with the speed hold (no acceleration command); ``u`` finite.
     Returns False when the physics diverged."""
     lim = PP[PP_MAX_STEER]
@@ -277,9 +248,14 @@ def plant_step(u, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, warn, prm
         PX[PX_WIND_F] = fw
         xfrc[ch, 0] = -spsi * fw
         xfrc[ch, 1] = cpsi * fw
+    radial = PP[PP_FLAT_RADIAL] != 0.0
     for _ in range(int(PP[PP_NSUB])):
         call_md(ptrs[2], ptrs[0], ptrs[1])
-        tyre_step(sensordata, site_xmat, xfrc, prm, idx, st)
+        if radial:
+            flat_ground_tyre_step(qpos, hub_pos, susp_axis, susp_qadr, centres, normals, gaps, sensordata, site_xmat,
+                                  xfrc, prm, idx, st)
+        else:
+            tyre_step(sensordata, site_xmat, xfrc, prm, idx, st)
         call_md(ptrs[3], ptrs[0], ptrs[1])
     PX[PX_TIME] = t + PP[PP_TS]
     q0 = qpos[0]
@@ -365,6 +341,12 @@ class PlantArrays:
         t = plant.tyres
         self.step_args = (self.ptrs, d.sensordata, d.site_xmat, d.xfrc_applied, d.qpos, d.qvel, d.ctrl, self.warn,
                           t.prm, t.idx, t.state, PP, self.PX, self.buf)
+        if plant.ground is not None:   # flat ground, radial tyre (neurodob.vehicle.contact.flat_ground_tyre_step)
+            PP[PP_FLAT_RADIAL] = 1.0
+            self.ground_args = plant.ground.arrays()
+        else:
+            z3, z = np.zeros((1, 3)), np.zeros(1)
+            self.ground_args = (z3, z3, np.zeros(1, np.int64), z3, z3, z)
         self.observe_args = (d.qpos, d.qvel, d.xmat, PP, self.PX, self.G, self.E, self.SS, self.K, self.DK)
 
     def gusts_until(self, t_s: float) -> None:
@@ -429,8 +411,9 @@ class CompiledPlantStep:
         p = A.plant
         A.gusts_until(p.time_s + p.control_timestep_s + WIND_MARGIN_S)
         s = A.step_args
+        g = A.ground_args
         ok = plant_step(u, s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12], s[13],
-                        A.starts, A.signs)
+                        A.starts, A.signs, g[0], g[1], g[2], g[3], g[4], g[5])
         A.store(tracker=False)
         return ok
 

@@ -24,7 +24,8 @@ import os
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from neurodob.vehicle import magic_formula as mf
 from neurodob.vehicle.driveline import spin_update
@@ -287,6 +288,32 @@ def _bind_c_steps():
 
 
 _mj_step1, _mj_step2, C_PATH_UNAVAILABLE = _bind_c_steps()  # the reason when libmujoco could not be bound
+
+# ------------------------------------------------------------------------------------------ MuJoCo by address
+@intrinsic
+def call_md(typingctx, fn_addr, m_addr, d_addr):
+    """Call ``void fn(const mjModel*, mjData*)`` at address ``fn_addr`` (all three are integers)."""
+    from llvmlite import ir
+
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        fa, ma, da = args
+        vp = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
+        fn = builder.inttoptr(fa, fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(ma, vp), builder.inttoptr(da, vp)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def step_addresses() -> tuple[int, int] | None:
+    """Addresses of libmujoco's ``mj_step1`` and ``mj_step2`` (the library the ``mujoco`` package loaded)."""
+    if C_PATH_UNAVAILABLE is not None:
+        return None
+    return (ctypes.cast(_mj_step1, ctypes.c_void_p).value, ctypes.cast(_mj_step2, ctypes.c_void_p).value)
+
 
 if _mj_step1 is not None:
     @njit(cache=False)  # calls C functions by address: numba cannot cache it (compiles in ~0.2 s)
