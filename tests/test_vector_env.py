@@ -113,3 +113,13 @@ def test_measure_overhead_reports_both_costs_per_car_step():
     m = measure_overhead(num_envs=2, chunk_steps=2, repeats=1)
     assert m["num_envs"] == 2 and m["vector_us"] > 0.0 and m["plant_us"] > 0.0
     assert m["overhead_ratio"] == pytest.approx(m["vector_us"] / m["plant_us"], rel=1e-12)
+
+
+def test_reset_mask_resets_only_the_masked_cars():
+    vec = LaneKeepingVectorEnv("map2_normalised", num_envs=3, task_kwargs={"time_limit": 1.0})
+    first, _ = vec.reset(seed=0)
+    for _ in range(20):
+        moved = vec.step_arrays(np.full((3, 1), 0.1))[0]
+    obs, _ = vec.reset(seed=[None, 1, None], options={"reset_mask": [False, True, False]})
+    np.testing.assert_array_equal(obs[[0, 2]], moved[[0, 2]])            # cars 0 and 2 drive on
+    np.testing.assert_array_equal(obs[1], first[1])                       # car 1: seed 1 again, its first start
