@@ -368,3 +368,17 @@ def test_3d_visuals_lie_on_the_surface_with_the_lines_above_the_asphalt():
         ss, ll = np.repeat(s, len(cols)), np.tile(cols, len(s))
         want = np.column_stack(road.position(ss, ll)) + lift * np.asarray(road.frame_at(ss)[2])
         np.testing.assert_allclose(verts(name), want, atol=2e-5)   # MuJoCo stores mesh vertices in float32
+
+
+def test_i25_surface_under_a_road_that_passes_over_itself_is_the_near_level():
+    """A 1 km-radius loop climbing 1 %: after one turn (6283 m) the road is 63 m above its start. The foot
+    point under a point just above the start is the start's surface, not the level above (the nearest
+    node was searched in plan alone)."""
+    from neurodob.road.geometry import Road, RoadSegment, RoadSpec
+
+    road = Road(RoadSpec(segments=(RoadSegment(7000.0, -0.001, -0.001, grade_start=0.01),), name="loop"))
+    for s in [*np.arange(0.0, 700.0, 3.7), 6290.0]:   # the plan-only search gave s = 6283 m and up for 0.7-700 m
+        for lat in (-0.8, 0.0, 0.8):
+            x, y, z = road.position(s, lat)
+            out = road.packed.surface_under(x, y, z + 0.3)   # 0.3 m up: the normal is tilted 1 %, the foot 3 mm on
+            assert abs(out[6] - s) < 0.01 and abs(out[7] - lat) < 0.01 and abs(out[2] - z) < 0.01, (s, lat, out[6])

@@ -433,9 +433,11 @@ class PackedRoad:
 
     def surface_under(self, x: float, y: float, z: float) -> np.ndarray:
         """(P_x, P_y, P_z, n_x, n_y, n_z, s, l, mu) under the point (x, y, z), searched from the nearest
-        grid node in plan (a python-level call for checks and resets)."""
+        grid node in 3-D (a python-level call for checks and resets; in plan alone, a road that passes over
+        itself, a graded loop, gave the other level's surface)."""
         out = np.zeros(9)
-        i0 = int(min(np.argmin(np.hypot(self.G[:, 1] - x, self.G[:, 2] - y)), self.last))
+        d2 = (self.G[:, 1] - x) ** 2 + (self.G[:, 2] - y) ** 2 + (self.T[:, 0] - z) ** 2
+        i0 = int(min(np.argmin(d2), self.last))
         surface_under(self.G, self.E, self.T, self.R, self.RP, self.MU, i0, float(x), float(y), float(z),
                       self.last, self.nmax, out)
         return out
