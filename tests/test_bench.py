@@ -106,6 +106,13 @@ def test_every_ratio_is_a_median_of_at_least_five_alternating_repeats(quick_benc
         assert sp["median"] == quick_bench[k], k
 
 
+def test_the_radial_tyre_on_the_flat_road_is_timed_against_its_own_and_todays_floor(quick_bench):
+    assert 0.0 < quick_bench["flat_radial_floor_over_contact_floor"] < 1.0   # no contact to solve: cheaper
+    for k in ("closed_loop_flat_radial_neurodob_overhead_ratio", "closed_loop_flat_radial_neurodob_realtime_factor",
+              "closed_loop_flat_radial_lqr_over_contact_floor_ratio"):
+        assert positive_finite(quick_bench[k]), k
+
+
 def test_the_dm_control_floor_and_both_lean_paths_are_measured(quick_bench):
     assert positive_finite(quick_bench["dm_control_trivial_overhead_ratio"])
     assert isinstance(quick_bench["dm_control_own_overhead_us_per_control_step"], float)
@@ -130,7 +137,8 @@ def test_quick_bench_reports_the_step_path_and_times_the_python_fallback(quick_b
 
 def test_bench_table_names_the_targets(quick_bench):
     table = format_table(quick_bench)
-    assert "overhead_ratio <= 1.5" in table and "real-time factor" in table
+    assert "overhead_ratio <= 1.2" in table and "real-time factor" in table
+    assert "dm_control_neurodob_overhead_ratio <= 1.5" in table and "process_pool_speedup >= 1.85" in table
 
 
 def test_bench_rejects_an_unknown_section():

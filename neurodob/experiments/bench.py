@@ -13,6 +13,8 @@
   ``closed_loop_python_*``) and through the dm_control environment (``tasks.load``; with the plant's compiled
   per-call step, and with its Python step, ``dm_control_python_plant_*``), and dm_control on a trivial task
   on the same physics (``dm_control_trivial_*``: that path's floor);
+* the same car on its radial tyres on the flat road (``tyre.flat_road_vertical: radial_spring``, opt-in): its
+  floor and the lean runner on it (``flat_radial_*``, ``closed_loop_flat_radial_*``);
 * NeuroDOB inference per step: the folded, compiled runtime against torch eager at batch 1;
 * training seconds per epoch on ~50k samples (synthetic data: the cost does not depend on the values);
 * render frames/s at 640x480 and MP4 encoding frames/s;
@@ -48,9 +50,12 @@ import numpy as np
 __all__ = ["run_bench", "BenchResult", "Section", "SECTION_FUNCTIONS", "format_table", "to_json", "TARGETS", "REQUIRED_KEYS",
            "SECTIONS", "MIN_REPEATS", "spread_of"]
 
-TARGETS = {"overhead_ratio": ("<=", 1.5), "realtime_factor_neurodob": (">=", 40.0),
+# issue 23's targets (on an idle 2-core machine): overhead_ratio, dm_control_neurodob_overhead_ratio,
+# realtime_factor_neurodob and process_pool_speedup; the others are the earlier ones
+TARGETS = {"overhead_ratio": ("<=", 1.2), "realtime_factor_neurodob": (">=", 220.0),
+           "dm_control_neurodob_overhead_ratio": ("<=", 1.5),
            "closed_loop_preview_over_lqr": ("<=", 1.2), "surface_step_ratio": ("<=", 1.3),
-           "neurodob_inference_us": ("<=", 30.0), "process_pool_speedup": (">=", 1.7),
+           "neurodob_inference_us": ("<=", 30.0), "process_pool_speedup": (">=", 1.85),
            "tracker_update_us": ("<=", 5.0)}  # the projection's cost was a unit-test timing; its target lives here
 REQUIRED_KEYS = ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s", "overhead_ratio",
                  "realtime_factor_neurodob", "neurodob_inference_us", "render_fps")
@@ -307,6 +312,46 @@ def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, pyt
                 step_env(action)
             return (CLOCK() - t0) / n_ctrl
         blocks["dm_trivial"] = dm_trivial
+    return blocks
+
+
+def _flat_radial_blocks(cfg, road, controllers: dict, n_ctrl: int) -> dict:
+    """The same car on its radial tyres on the flat road (``tyre.flat_road_vertical: radial_spring``, opt-in):
+    its own floor (bare ``mj_step`` of its model: the wheels touch nothing) and the lean runner's LQR and
+    NeuroDOB on it (``flat_radial_*``). Nothing to time when ``cfg``'s tyre has no radial spring."""
+    import mujoco
+
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.plant import Plant
+
+    if cfg.tyre.vertical_model != "radial_spring":
+        return {}
+    radial = cfg if cfg.tyre.flat_road_vertical == "radial_spring" else cfg.replace(
+        **{"tyre.flat_road_vertical": "radial_spring"})
+    plant = Plant(radial, road)
+    m, d = plant.model, plant.data
+    n_phys = n_ctrl * plant.n_substeps
+    dt = plant.control_timestep_s
+
+    def floor():
+        plant.reset(seed=0)
+        step = mujoco.mj_step
+        t0 = CLOCK()
+        for _ in range(n_phys):
+            step(m, d)
+        return (CLOCK() - t0) / n_phys
+
+    blocks = {"flat_radial_floor": floor}
+    for name in ("lqr", "neurodob"):
+        if name in controllers:
+            def lean(ctrl=controllers[name]):
+                t0 = CLOCK()
+                tr = rollout(ctrl, plant=plant, duration_s=n_ctrl * dt, seed=0, record_qpos=True)
+                t = CLOCK() - t0
+                if tr.info["steps"] != n_ctrl:
+                    raise RuntimeError(f"closed loop ended early: {tr.info['termination']}")
+                return t / n_ctrl
+            blocks[f"flat_radial_lean_{name}"] = lean
     return blocks
 
 
@@ -678,6 +723,7 @@ def _section_closed_loop(ctx: _Context) -> Section:
         sec.lack([f"dm_control_{n}_{k}" for n in (*ctrls, "trivial") for k in ("control_steps_per_s", "overhead_ratio")],
                  exc)
     blocks = _closed_loop_blocks(plant, ctrls, ctx.n_ctrl, use_dm, python_plant)
+    blocks.update(_flat_radial_blocks(cfg, plant.road, ctrls, ctx.n_ctrl))
     times: dict = {name: [] for name in blocks}
     failed: dict = {}
     for name, fn in blocks.items():  # warm-up (numba, caches)
@@ -726,6 +772,23 @@ def _section_closed_loop(ctx: _Context) -> Section:
             sec.values[keys[0]] = 1.0 / t_step
             sec.median(keys[2], ratio(key, nsub))
             sec.median(keys[3], [dt / t for t in times[key]])
+    if "flat_radial_floor" in times and "flat_radial_floor" not in failed:   # the radial tyre on the flat road
+        f_rad = times["flat_radial_floor"]
+        sec.median("flat_radial_floor_us_per_physics_step", [t * 1e6 for t in f_rad])
+        sec.median("flat_radial_floor_over_contact_floor", [a / b for a, b in zip(f_rad, floor)])
+        for name in ctrls:
+            key = f"flat_radial_lean_{name}"
+            keys = [f"closed_loop_flat_radial_{name}_{k}" for k in ("us_per_control_step", "overhead_ratio",
+                                                                     "over_contact_floor_ratio", "realtime_factor")]
+            if key in failed:
+                sec.fail(keys, failed[key], key)
+            elif key in times:
+                sec.median(keys[0], [t * 1e6 for t in times[key]])
+                sec.median(keys[1], [t / nsub / f for t, f in zip(times[key], f_rad)])   # over its own floor
+                sec.median(keys[2], ratio(key, nsub))                                     # over today's floor
+                sec.median(keys[3], [dt / t for t in times[key]])
+    elif "flat_radial_floor" in failed:
+        sec.fail("flat_radial_floor_us_per_physics_step", failed["flat_radial_floor"], "flat_radial_floor")
     if "dm_trivial" in times and "dm_trivial" not in failed and "plant_step_observe" not in failed:
         # dm_control's own cost per control step: its trivial task over the same plant step and projection
         sec.median("dm_control_own_overhead_us_per_control_step",
@@ -930,6 +993,10 @@ _ROWS = (
     ("lean runner, LQR+NeuroDOB", "closed_loop_neurodob_control_steps_per_s", "control steps/s", "overhead_ratio", "x floor"),
     ("lean runner, preview", "closed_loop_preview_control_steps_per_s", "control steps/s", "closed_loop_preview_over_lqr", "x LQR"),
     ("  real-time factor (1 core)", "realtime_factor_neurodob", "x real time", None, None),
+    ("floor, radial tyre on the flat road", "flat_radial_floor_us_per_physics_step", "us/physics step",
+     "flat_radial_floor_over_contact_floor", "x today's floor"),
+    ("  lean runner on it, LQR+NeuroDOB", "closed_loop_flat_radial_neurodob_realtime_factor", "x real time",
+     "closed_loop_flat_radial_neurodob_over_contact_floor_ratio", "x today's floor"),
     ("lean runner, Python path, LQR", "closed_loop_python_lqr_overhead_ratio", "x floor",
      "closed_loop_python_over_compiled_lqr", "x compiled"),
     ("lean runner, Python path, NeuroDOB", "closed_loop_python_neurodob_overhead_ratio", "x floor",
