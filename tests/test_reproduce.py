@@ -75,7 +75,7 @@ def test_bad_seed_count_is_refused(tmp_path, capsys):
 
 
 def test_quick_closed_loop_section_reports_both_recipes_and_the_targets(quick_run):
-    """The closed-loop section (reproduce/closed_loop.py): both recipes on the held-out road, the closed-loop
+    """The closed-loop section (reproduce/closed_loop/): both recipes on the held-out road, the closed-loop
     personalisation matrix, the training-state spans, the local check, every target with its verdict."""
     _, out = quick_run
     m = json.loads((out / "metrics.json").read_text())

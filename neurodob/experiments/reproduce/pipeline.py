@@ -112,7 +112,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     lqr_row = [float(np.sqrt(np.mean((load_dataset(p)["delta_lqr"] - load_dataset(p)["delta_d"]) ** 2)))
                for p in logs]
     # the baselines' sections (reproduce/baselines.py): the LQR trade-off and many roads with bootstrap intervals
-    # ours (reproduce/closed_loop.py): trained by closed-loop aggregation, then in the baselines' sections too
+    # ours (reproduce/closed_loop/): trained by closed-loop aggregation, then in the baselines' sections too
     learned = learn_stage(c, seeds, W, progress, out)
     ours_map1 = [learned[(c.driver, c.personal_train_road, s)]["path"] for s in seeds]
     baseline_sections = run_sections(c, {"neurodob": [models[("case", "map1", s)]["path"] for s in seeds],

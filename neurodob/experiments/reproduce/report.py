@@ -76,7 +76,7 @@ def render_report(m: dict) -> str:
                                   " (curvature 1 s ahead; an ablation beyond the paper)")
     L += [""]
     L += report_lines(m)  # the baselines' sections (reproduce/baselines.py)
-    L += closed_loop_lines(m)  # the closed-loop section (reproduce/closed_loop.py)
+    L += closed_loop_lines(m)  # the closed-loop section (reproduce/closed_loop/)
     L += ["## Discussion", ""] + discussion(m)
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in m["figures"]]
     if m.get("video"):
