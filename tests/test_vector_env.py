@@ -123,3 +123,28 @@ def test_reset_mask_resets_only_the_masked_cars():
     obs, _ = vec.reset(seed=[None, 1, None], options={"reset_mask": [False, True, False]})
     np.testing.assert_array_equal(obs[[0, 2]], moved[[0, 2]])            # cars 0 and 2 drive on
     np.testing.assert_array_equal(obs[1], first[1])                       # car 1: seed 1 again, its first start
+
+
+def test_controllers_drive_the_cars_as_run_episode_drives_one():
+    """One neurodob controller per car (reset at each car's episode start, autoresets included): each car's
+    first episode is tasks.run_episode of that seed, to the bit."""
+    from neurodob import tasks
+    from neurodob.controllers import make_controller
+
+    kw = {"time_limit": 0.8}
+    vec = LaneKeepingVectorEnv("crosswind_normalised", num_envs=2, task_kwargs=kw)
+    cfg = vec.physics[0].plant.cfg
+    policy = vec.controller_policy([make_controller("lqr-ff", plant=cfg) for _ in range(2)])
+    vec.reset(seed=[21, 22])
+    returns, resets = np.zeros(2), 0
+    for _ in range(81):                                # 80 steps, then the autoreset of both cars
+        obs, rew, term, trunc, _ = vec.step(policy())
+        returns += rew
+        resets += vec.episode_started().sum()
+    assert resets == 2 and not term.any()
+    for i, seed in enumerate((21, 22)):
+        env = tasks.load("lane_keeping", "crosswind_normalised", task_kwargs=kw)
+        ref = tasks.run_episode(env, make_controller("lqr-ff", plant=cfg), seed=seed)
+        assert ref["steps"] == 80 and returns[i] == pytest.approx(ref["return"], abs=0.0)
+    with pytest.raises(InputError, match="one per car"):
+        vec.controller_policy([make_controller("lqr-ff", plant=cfg)])

@@ -39,7 +39,14 @@ road (a new MuJoCo model, about half a second).
 
 Batched array API: :meth:`step_arrays` (the same as :meth:`step` without the info dict), :meth:`signals`
 (the (N, :data:`neurodob.signals.N_OBS`) signals neurodob controllers read, through the task's sensors),
-:meth:`termination_reasons`, and :attr:`physics` / :attr:`tasks`, the cars themselves.
+:meth:`termination_reasons`, :meth:`episode_started`, and :attr:`physics` / :attr:`tasks`, the cars themselves.
+
+neurodob controllers, one per car (:class:`VectorControllerPolicy`; each reset when its car's episode begins)::
+
+    policy = vec.controller_policy([make_controller("lqr", plant=vec.physics[0].plant.cfg) for _ in range(64)])
+    obs, _ = vec.reset(seed=0)
+    for _ in range(1000):
+        obs, reward, terminated, truncated, _ = vec.step(policy())
 """
 from __future__ import annotations
 
@@ -62,7 +69,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     raise ImportError("neurodob.tasks.vector_env needs gymnasium: pip install -e '.[gym]' in the neurodob clone") \
         from exc
 
-__all__ = ["LaneKeepingVectorEnv", "MAX_NUM_ENVS", "measure_overhead"]
+__all__ = ["LaneKeepingVectorEnv", "VectorControllerPolicy", "MAX_NUM_ENVS", "measure_overhead"]
 
 MAX_NUM_ENVS = 4096   # cars in one process
 
@@ -108,6 +115,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
         self._rows = list(self._obs)                 # row views: each car writes its observation in place
         self._steps = [0] * n
         self._needs_reset = [True] * n
+        self._started = [False] * n     # cars whose episode began at the last reset()/step()
         # per car, the bound methods of one step (no attribute lookups in the loop)
         self._cars = [(t.before_step, p.step, t.get_reward, t.observation_vector, t.get_termination, p, row)
                       for t, p, row in zip(self.tasks, self.physics, self._rows)]
@@ -127,6 +135,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
         task.observation_vector(physics, out=self._rows[i])
         self._steps[i] = 0
         self._needs_reset[i] = False
+        self._started[i] = True
 
     def reset(self, *, seed=None, options: dict | None = None):
         """Reset the cars (``options={"reset_mask": mask}``: only those where ``mask`` is True); ``seed``: an
@@ -156,6 +165,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
                 raise InputError(f"actions must have shape {self._action_shape} (cars x action entries); "
                                  f"got {acts.shape}")
             acts = acts.reshape(self._action_shape)
+        self._started = [False] * self.num_envs
         if self._lean:
             return self._step_lean(acts)
         n = self.num_envs
@@ -279,6 +289,14 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
             out[i] = task.signals_seen(physics)
         return out
 
+    def episode_started(self) -> np.ndarray:
+        """(N,) bool: the cars whose episode began at the last :meth:`reset` or :meth:`step` (autoreset)."""
+        return np.array(self._started)
+
+    def controller_policy(self, controllers) -> "VectorControllerPolicy":
+        """N neurodob controllers (one per car) as a policy of this env (:class:`VectorControllerPolicy`)."""
+        return VectorControllerPolicy(self, controllers)
+
     def termination_reasons(self) -> list:
         """Each car's ``physics.termination_reason`` (None while its episode runs)."""
         return [p.termination_reason for p in self.physics]
@@ -286,6 +304,45 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
     def close_extras(self, **kwargs) -> None:
         """Drop the cars (Gymnasium's ``close`` calls this once)."""
         self.physics, self.tasks, self._cars, self._lean_cars, self._rows = [], [], [], [], []
+
+
+class _Car:
+    """One car of a vector env in the shape :class:`neurodob.tasks.ControllerPolicy` reads (task, physics,
+    action spec)."""
+
+    def __init__(self, task, physics):
+        self.task, self.physics = task, physics
+
+    def action_spec(self):
+        return self.task.action_spec(self.physics)
+
+
+class VectorControllerPolicy:
+    """``controllers[i]`` drives car i of ``vec`` (a :class:`LaneKeepingVectorEnv`): call it after each
+    ``reset()``/``step()`` for the (N, A) actions. Each car's controller is reset (``reset(road, seed)``, the
+    seed the car's task drew: ``task.episode_seed``) when its episode begins, autoresets included, and reads
+    what the car's sensors report, with the task's action scale (:class:`neurodob.tasks.ControllerPolicy`, per
+    car). A car that has just ended gets an action too, which the next step ignores (it resets that car)."""
+
+    def __init__(self, vec: LaneKeepingVectorEnv, controllers):
+        from neurodob.tasks.episode import ControllerPolicy
+
+        controllers = list(controllers)
+        if len(controllers) != vec.num_envs:
+            raise InputError(f"{len(controllers)} controllers for {vec.num_envs} cars: give one per car")
+        if len({id(c) for c in controllers}) != len(controllers):
+            raise InputError("controllers: one object per car (a controller keeps its own state between steps)")
+        self.vec = vec
+        self.policies = [ControllerPolicy(_Car(t, p), c) for t, p, c in zip(vec.tasks, vec.physics, controllers)]
+
+    def __call__(self) -> np.ndarray:
+        started = self.vec._started
+        out = []
+        for i, policy in enumerate(self.policies):
+            if started[i]:
+                policy.reset(None)
+            out.append(policy())
+        return np.array(out)
 
 
 def measure_overhead(num_envs: int = 64, task_name: str = "map2", chunk_steps: int = 20, repeats: int = 5,
