@@ -182,6 +182,7 @@ def test_i25_budget_a_sweep_of_a_million_runs_is_refused_by_count(tmp_path):
                  f"seeds: [{', '.join(map(str, range(1001)))}]\nspeeds_kmh: [{', '.join(str(40 + i) for i in range(100))}]\n")
     assert_refused(cli(["sweep", f, "--out", tmp_path / "out", "--executor", "serial", "--quiet"]), str(f),
                    "100100 runs", "at most 100000")
+    assert not (tmp_path / "out").exists()   # refused before the folder, its config copy or its lock exist
 
 
 def test_i25_budget_the_head_of_a_road_is_the_road_to_the_bit():

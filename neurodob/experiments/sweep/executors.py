@@ -178,10 +178,10 @@ def run_sweep(cfg: SweepConfig, out_dir: str | os.PathLike, executor: str = "pro
     out = Path(out_dir)
     check_output(out / RESULTS_FILE, what="the sweep's results file")
     validate(cfg)
+    specs = expand(cfg)   # the plan before the folder: a refused plan leaves nothing
     with output_folder(out), folder_lock(out, "another sweep", hint=_LOCK_HINT):
         atomic_write(out / "sweep_config.json",
                      lambda fh: fh.write(json.dumps(to_dict(cfg), indent=2, sort_keys=True).encode()))
-        specs = expand(cfg)
         stats = run_jobs(specs, out, executor=executor, workers=workers, address=address, progress=progress,
                          on_result=on_result, desc=f"sweep {cfg.name}")
         if summary:

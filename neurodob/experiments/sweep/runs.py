@@ -136,12 +136,16 @@ def _input_digest(road: str, plant: str, driver: str | None, model: str | None, 
 MAX_SWEEP_RUNS = 100_000   # a sweep's plan at most (a million runs took over 60 s to plan, before any output)
 
 
-def expand(cfg: SweepConfig) -> list[RunSpec]:
-    """The runs of ``cfg`` in a fixed order (roads outermost, seeds innermost); call :func:`validate`
-    first (the input files must exist). More than :data:`MAX_SWEEP_RUNS` runs is one ConfigError line."""
+def _check_size(cfg: SweepConfig) -> None:
     if cfg.n_runs > MAX_SWEEP_RUNS:   # counted from the axes' lengths, before anything is built
         raise ConfigError(f"the sweep expands to {cfg.n_runs} runs; allowed at most {MAX_SWEEP_RUNS} "
                           "(split it into several sweeps)", subject="config")
+
+
+def expand(cfg: SweepConfig) -> list[RunSpec]:
+    """The runs of ``cfg`` in a fixed order (roads outermost, seeds innermost); call :func:`validate`
+    first (the input files must exist). More than :data:`MAX_SWEEP_RUNS` runs is one ConfigError line."""
+    _check_size(cfg)
     out = []
     drivers = cfg.drivers or (None,)
     digests: dict = {}
@@ -160,13 +164,15 @@ def expand(cfg: SweepConfig) -> list[RunSpec]:
 
 def validate(cfg: SweepConfig) -> None:
     """Resolve every road, driver, plant, sensor profile, controller (plug-ins included) and model once; raise
-    :class:`ConfigError` naming the first that does not, before any run starts."""
+    :class:`ConfigError` naming the first that does not, before any run starts (a plan of more than
+    :data:`MAX_SWEEP_RUNS` runs first of all, before any input is read)."""
     from neurodob.controllers import controller_names, load_driver, make_controller
     from neurodob.plugins import is_entry
     from neurodob.sensing.config import load_sensors
     from neurodob.vehicle.plant_config import load_plant
     from neurodob.road.geometry import load_road
 
+    _check_size(cfg)
     for i, r in enumerate(cfg.roads):
         try:
             load_road(r)
