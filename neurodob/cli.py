@@ -128,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     # refuses its input early never imports MuJoCo
     os.environ[QUIET_MUJOCO_ENV] = "1"
     try:
+        from neurodob.gl import backend_name
+
+        backend_name()   # a MUJOCO_GL that MuJoCo would refuse at import is one line here, not a traceback
         return int(args._run(args) or 0)
     except NeurodobError as exc:
         if exc.file is None and exc.subject and getattr(args, exc.subject, None):

@@ -168,3 +168,16 @@ def test_the_renderer_and_the_cli_apply_the_rule_not_a_default(display, expected
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == [expected, expected]
+
+
+def test_a_bad_mujoco_gl_is_one_line_for_every_command_not_a_traceback(tmp_path):
+    """``import mujoco`` raises on a MUJOCO_GL it does not know; the CLI checks it first, for any command."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    r = subprocess.run([sys.executable, "-m", "neurodob.cli", "evaluate", "--road", "map1", "--controller", "lqr",
+                        "--duration", "1", "--json"], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "MUJOCO_GL='bogus'" in r.stderr and "libegl1" in r.stderr

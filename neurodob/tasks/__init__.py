@@ -34,10 +34,10 @@ from __future__ import annotations
 
 import collections
 import inspect
-import os
 
-if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-    os.environ["MUJOCO_GL"] = "egl"
+from neurodob.gl import choose_backend
+
+choose_backend()   # the one MUJOCO_GL rule (neurodob.gl): egl only when unset and no display is present
 
 
 # The domains, imported explicitly as dm_control.suite does: each module defines ``SUITE``.
