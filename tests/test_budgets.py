@@ -83,13 +83,14 @@ def test_i25_budget_the_estimate_bounds_what_a_road_costs(tmp_path, kind):
 
 def test_i25_budget_a_1s_evaluate_on_a_200km_road_costs_a_bounded_amount(tmp_path):
     """No roughness: 2.67 GB peak before (the visual meshes of 400 000 cross sections and the tracker's
-    lists), 0.94 GB now; the metrics are the same to the digit as before the bounds."""
+    lists), 0.94 GB with the bounds, 0.42 GB since evaluate builds only the road's head a 1 s run can reach
+    (load_road(reach_m=...)); the metrics are the same to the digit as before the bounds."""
     f = _road_file(tmp_path / "flat200.yaml")
     out = _fresh("import sys, io, contextlib, json\nfrom neurodob.cli import main\nbuf = io.StringIO()\n"
                  "with contextlib.redirect_stdout(buf):\n"
                  "    rc = main(['evaluate', '--road', sys.argv[1], '--controller', 'lqr', '--duration', '1', '--json'])\n"
                  "OUT = {'rc': rc, 'res': json.loads(buf.getvalue())}\n", f)
-    assert out["rc"] == 0 and out["peak_mb"] < 1500, out["peak_mb"]
+    assert out["rc"] == 0 and out["peak_mb"] < 700, out["peak_mb"]
     assert out["res"]["termination"] == "time_limit" and np.isfinite(out["res"]["rmse_e_y_m"])
 
 

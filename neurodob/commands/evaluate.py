@@ -68,7 +68,9 @@ def evaluate(road, controller: str, driver=None, model=None, plant="default", du
     if duration_s is not None:
         check_range("--duration", duration_s, 0.0, 1e5, lo_open=True)
     check_range("--seed", seed, 0, 2**63 - 1)
-    road_obj = load_road(road)
+    # a run of duration_s cannot get further than 60 m/s (the plant's top speed) for that long, plus its
+    # preview and speed profile's look-ahead: a long road is built only that far (road_head)
+    road_obj = load_road(road, reach_m=None if duration_s is None else 1.5 * 60.0 * duration_s + 1000.0)
     cfg = load_plant(plant)
     from neurodob.controllers.driver import load_driver
 

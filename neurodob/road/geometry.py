@@ -900,16 +900,18 @@ def _builtin_road(name: str) -> Road:
     return Road(load_road_spec(ROAD_DIR / f"{name}.yaml"))
 
 
-def load_road(spec: "str | os.PathLike | RoadSpec | Road") -> Road:
+def load_road(spec: "str | os.PathLike | RoadSpec | Road", reach_m: float | None = None) -> Road:
     """A :class:`Road` from a built-in name (``map1``, ``map2``, ``map3``, ``highway``, ``straight``),
     a path to a road YAML file, a :class:`RoadSpec` or a :class:`Road` (returned as is).
 
-    Built-in roads are cached (their arrays are read-only).
+    Built-in roads are cached (their arrays are read-only). ``reach_m`` [m]: how far the run that needs
+    the road can get (a caller that knows its duration); a road file or spec is then built only as far
+    as :func:`road_head` says -- the same grid to the bit, a fraction of the memory on a long road.
     """
     if isinstance(spec, Road):
         return spec
     if isinstance(spec, RoadSpec):
-        return Road(spec)
+        return Road(spec if reach_m is None else road_head(spec, reach_m))
     if not isinstance(spec, (str, os.PathLike)):
         raise ConfigError(f"road: expected a built-in name, a YAML path, a RoadSpec or a Road; got {type(spec).__name__}")
     text = os.fspath(spec)
@@ -917,6 +919,8 @@ def load_road(spec: "str | os.PathLike | RoadSpec | Road") -> Road:
     if path.parent.resolve() == ROAD_DIR.resolve() and path.stem in builtin_road_names():
         return _builtin_road(path.stem)
     road_spec = load_road_spec(path)
+    if reach_m is not None:
+        road_spec = road_head(road_spec, reach_m)
     try:
         return Road(road_spec)
     except ConfigError as exc:   # the budget: name the file
