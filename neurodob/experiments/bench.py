@@ -944,8 +944,9 @@ def run_bench(quick: bool = False, plant="default", model: str | None = None,
 
 
 def profile_closed_loop(plant="default", model: str | None = None, seconds: float = 20.0, top: int = 18) -> str:
-    """cProfile of one lean closed-loop run (NeuroDOB if ``model`` is given, else LQR): the top entries
-    by own time, as text."""
+    """cProfile of one lean closed-loop run (NeuroDOB if ``model`` is given, else LQR) on the Python loop
+    (``rollout(kernel=False)``; the compiled loop is one call, with nothing inside for cProfile to see): the
+    top entries by own time, as text."""
     import cProfile
     import io
     import pstats
@@ -959,10 +960,10 @@ def profile_closed_loop(plant="default", model: str | None = None, seconds: floa
     cfg = load_plant(plant)
     p = Plant(cfg, road=load_road(ROAD))
     ctrl = make_controller("neurodob", plant=cfg, model=model) if model else make_controller("lqr", plant=cfg)
-    rollout(ctrl, plant=p, duration_s=1.0)
+    rollout(ctrl, plant=p, duration_s=1.0, kernel=False)
     pr = cProfile.Profile()
     pr.enable()
-    rollout(ctrl, plant=p, duration_s=seconds)
+    rollout(ctrl, plant=p, duration_s=seconds, kernel=False)
     pr.disable()
     s = io.StringIO()
     pstats.Stats(pr, stream=s).sort_stats("tottime").print_stats(top)
