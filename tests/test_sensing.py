@@ -408,3 +408,56 @@ def test_per_step_cost_is_small(plants, bike):
         costs[name] = best * 1e6
     print(f"per control step: {costs}")   # speed lives in the bench: no timing assertion here
     assert len(tr) > 0
+
+
+def test_the_curvature_ahead_is_seen_no_further_than_the_camera_range():
+    """Through sensors, NeuroDOB's look-ahead inputs and the preview window read the road no further than the
+    camera's range_m (beyond: the curvature at the range); without sensors, or with no range, the map as before."""
+    import dataclasses
+
+    from neurodob.controllers.neurodob import NeuroDOBController
+    from neurodob.controllers.preview import PreviewConfig, PreviewController
+    from neurodob.controllers.lqr import LQRWeights
+    from neurodob.learning.runtime import FoldedMLP
+    from neurodob.road.geometry import load_road
+    from neurodob.sensing import load_sensors
+    from neurodob.vehicle.bicycle import BicycleModel
+    from neurodob.vehicle.plant_config import load_plant
+
+    cfg = load_plant("default")
+    bike = BicycleModel.from_plant(cfg)
+    road = load_road("map1")
+    degraded = load_sensors("degraded")              # range_m 25
+    assert degraded.camera.range_m == 25
+
+    class _S:                                          # what attach_sensors reads
+        def __init__(self, c):
+            self.cfg = c
+
+    # a preview window of 300 samples (42 m at 50 km/h) reaches past 25 m; the built-in 30 do not
+    ctl = PreviewController(bike, LQRWeights(), PreviewConfig(horizon_steps=300))
+    ctl.reset(road)
+    s_m = 380.0
+    obs = np.zeros(S.N_OBS)
+    obs[S.S], obs[S.SPEED] = s_m, bike.vx_mps
+    free = ctl.step(obs)
+    ctl.attach_sensors(_S(degraded))
+    clipped = ctl.step(obs)
+    d = np.minimum(np.arange(300) * ctl._step_m, 25.0)
+    expect = -float(np.dot(ctl.Kp, np.interp(s_m + d, road.s_m, road.curvature_1pm)))
+    assert clipped == pytest.approx(expect, abs=1e-12) and abs(clipped - free) > 1e-6
+    ctl.reset(road)                                    # a new run without sensors: the map again
+    assert ctl.step(obs) == free
+    ctl.attach_sensors(_S(dataclasses.replace(degraded, camera=dataclasses.replace(degraded.camera, range_m=None))))
+    assert ctl.step(obs) == free
+    # NeuroDOB: a look-ahead feature 4 s ahead (56 m) reads the curvature at 25 m through the degraded camera
+    net = FoldedMLP([], [], ("curvature_ahead_4s",), linear=np.array([1.0]))   # delta_c = kappa(s + 4 s ahead)
+    nd = NeuroDOBController(net, np.zeros(4), 1.0, ts_s=bike.ts_s)
+    nd.reset(road)
+    nd.step(obs)
+    assert nd.last_delta_c == pytest.approx(float(np.interp(s_m + bike.vx_mps * 4.0, road.s_m, road.curvature_1pm)),
+                                            abs=1e-12)
+    nd.attach_sensors(_S(degraded))
+    nd.step(obs)
+    assert nd.last_delta_c == pytest.approx(float(np.interp(s_m + 25.0, road.s_m, road.curvature_1pm)), abs=1e-12)
+    assert abs(nd.last_delta_c - float(np.interp(s_m + bike.vx_mps * 4.0, road.s_m, road.curvature_1pm))) > 1e-6

@@ -203,6 +203,11 @@ class DOBController(Controller):
     def K(self) -> np.ndarray:
         return self.base.K
 
+    def attach_sensors(self, sensors) -> None:
+        """Passed on to the base controller (a preview base sees the curvature ahead within the camera's range)."""
+        if hasattr(self.base, "attach_sensors"):
+            self.base.attach_sensors(sensors)
+
     def reset(self, road=None, seed=None) -> None:
         self.base.reset(road, seed)
         self.observer.reset()

@@ -124,6 +124,13 @@ class NeuroDOBController(Controller):
             self._table = CurvatureTable(road) if road is not None else None
         self._rings = None
         self._pos = 0
+        self._range_m = None
+
+    def attach_sensors(self, sensors) -> None:
+        """Through sensors (:func:`neurodob.sim.rollout.rollout` calls this after ``reset``): the curvature
+        ahead is seen no further than the camera's ``range_m`` [m]; a look-ahead point beyond it reads the
+        curvature at the range (the farthest point seen), as the camera's own preview does."""
+        self._range_m = sensors.cfg.camera.range_m
 
     def run_info(self) -> dict:
         """Counters for the run's info (``neurodob.sim.rollout`` adds them)."""
@@ -155,8 +162,10 @@ class NeuroDOBController(Controller):
             if table is None:
                 raise InputError("curvature look-ahead features need a road: call reset(road) before step()")
             s, v = o[signals.S], o[signals.SPEED]
+            r = self._range_m
             for j, t in self._ahead:
-                buf[j] = table.at(s + v * t)
+                d = v * t
+                buf[j] = table.at(s + (d if r is None or d <= r else r))
         if self._has_hist:
             if self._rings is None:
                 self._start_history(o)

@@ -214,6 +214,13 @@ class PreviewController(Controller):
         self._road_s = np.ascontiguousarray(road.s_m, dtype=float)
         self._road_curvature = np.ascontiguousarray(road.curvature_1pm, dtype=float)
         self._start[0] = -1
+        self._range_m = None
+
+    def attach_sensors(self, sensors) -> None:
+        """Through sensors (:func:`neurodob.sim.rollout.rollout` calls this after ``reset``): the window is
+        seen no further than the camera's ``range_m`` [m]; samples beyond it read the curvature at the range.
+        (The built-in windows, 30 and 20 samples of 0.14 m at 50 km/h, lie well inside every preset's range.)"""
+        self._range_m = sensors.cfg.camera.range_m
 
     def previewed_curvature(self, s_m: float) -> np.ndarray:
         """(kappa(s), kappa(s + V T_s), ...) [1/m]; beyond the road's end its last value."""
@@ -226,6 +233,14 @@ class PreviewController(Controller):
         g = self._sched.at(vx_mps)
         return g[:4], g[4:]
 
+    def _clipped_preview(self, s_m: float, step_m: float, gains) -> float | None:
+        """Kp . p with the window clipped at the camera's range, or None when the range does not bind."""
+        r = getattr(self, "_range_m", None)
+        if r is None or (len(gains) - 1) * step_m <= r:
+            return None
+        d = np.minimum(np.arange(len(gains)) * step_m, r)
+        return float(np.dot(gains, np.interp(s_m + d, self._road_s, self._road_curvature)))
+
     def step(self, obs) -> float:
         """-K x - Kp . p [rad] (K, Kp and the window's spacing at the measured speed when scheduled)."""
         o = obs.tolist()
@@ -235,10 +250,14 @@ class PreviewController(Controller):
             k1, k2, k3, k4 = g[:4].tolist()
             u = -(k1 * o[E_Y] + k2 * o[E_Y_DOT] + k3 * o[E_PSI] + k4 * o[E_PSI_DOT])
             if self._road_s is not None:
-                u -= _preview_sum(o[S], max(v, 0.0) * self._ts_s, g[4:], self._road_s, self._road_curvature,
-                                  self._start)
+                step_m = max(v, 0.0) * self._ts_s
+                clipped = self._clipped_preview(o[S], step_m, g[4:])
+                u -= clipped if clipped is not None else _preview_sum(o[S], step_m, g[4:], self._road_s,
+                                                                      self._road_curvature, self._start)
             return u
         u = -(self._k1 * o[E_Y] + self._k2 * o[E_Y_DOT] + self._k3 * o[E_PSI] + self._k4 * o[E_PSI_DOT])
         if self._road_s is not None:
-            u -= _preview_sum(o[S], self._step_m, self.Kp, self._road_s, self._road_curvature, self._start)
+            clipped = self._clipped_preview(o[S], self._step_m, self.Kp)
+            u -= clipped if clipped is not None else _preview_sum(o[S], self._step_m, self.Kp, self._road_s,
+                                                                  self._road_curvature, self._start)
         return u

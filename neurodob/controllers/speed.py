@@ -88,6 +88,11 @@ class SpeedTracking(Controller):
         """The lateral controller's road-wheel angle [rad]."""
         return self.lateral.step(obs)
 
+    def attach_sensors(self, sensors) -> None:
+        """Passed on to the lateral controller."""
+        if hasattr(self.lateral, "attach_sensors"):
+            self.lateral.attach_sensors(sensors)
+
     def speed_set_at(self, s_m: float) -> tuple[float, float]:
         """(set speed [m/s], its feed-forward acceleration [m/s^2]) at arc length ``s_m`` [m]."""
         if self.profile is None:
