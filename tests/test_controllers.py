@@ -440,3 +440,27 @@ def test_closed_loop_evaluate_reports_the_metrics_and_shadow_driver():
               "rmse_steer_vs_driver_rad"):
         assert math.isfinite(res[k]), k
     assert res["rmse_e_y_m"] < 0.05 and res["rmse_steer_vs_driver_rad"] < 0.01
+
+
+@pytest.mark.parametrize("name", ["lqr", "lqr-ff", "dob", "lqr-ff-dob", "preview", "preview-dob", "driver"])
+def test_a_wrong_observation_vector_is_one_line_naming_the_layout(name):
+    """controller.step(np.zeros(2)) was an IndexError deep inside; a list of the right length works as the array."""
+    import numpy as np
+
+    from neurodob.controllers import load_driver, make_controller
+    from neurodob.errors import InputError
+    from neurodob.road.geometry import load_road
+    from neurodob.vehicle.plant_config import load_plant
+    from neurodob import signals as S
+
+    cfg = load_plant("default")
+    ctl = make_controller(name, plant=cfg, driver=load_driver("D4") if name == "driver" else None)
+    ctl.reset(load_road("map1"), 0)
+    with pytest.raises(InputError, match=r"step\(obs\): expected the observation vector of neurodob.signals, 15 real"):
+        ctl.step(np.zeros(2))
+    with pytest.raises(InputError, match="got shape"):
+        ctl.step(np.zeros((3, S.N_OBS)))
+    ctl.reset(load_road("map1"), 0)
+    as_list = ctl.step([0.0] * S.N_OBS)
+    ctl.reset(load_road("map1"), 0)
+    assert as_list == ctl.step(np.zeros(S.N_OBS))

@@ -61,7 +61,7 @@ from neurodob.config import Checked, bounded
 from neurodob.controllers.base import Controller
 from neurodob.controllers.lqr import GainSchedule
 from neurodob.errors import ConfigError
-from neurodob.signals import CURVATURE, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, SPEED, STEER_APPLIED
+from neurodob.signals import N_OBS, check_observation, CURVATURE, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, SPEED, STEER_APPLIED
 
 __all__ = ["DOBConfig", "DisturbanceObserver", "DOBController", "PROJECTIONS", "steady_state_compensation_gain"]
 
@@ -214,4 +214,6 @@ class DOBController(Controller):
 
     def step(self, obs) -> float:
         """u - d_hat [rad]."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         return self.base.step(obs) - self.observer.update(obs)

@@ -48,7 +48,7 @@ from neurodob.controllers.base import Driver
 from neurodob.controllers.track import Track
 from neurodob.seeding import seed_sequence
 from neurodob.errors import ConfigError
-from neurodob.signals import PSI, S, SPEED, V_Y, X, Y
+from neurodob.signals import N_OBS, check_observation, PSI, S, SPEED, V_Y, X, Y
 
 __all__ = ["DriverConfig", "PluginDriverConfig", "PreviewDriver", "load_driver", "make_driver", "driver_names",
            "driver_spec_types", "DRIVER_DIR"]
@@ -277,6 +277,8 @@ class PreviewDriver(Driver):
     # -- control ----------------------------------------------------------------------------------
     def step(self, obs) -> float:
         """Road-wheel angle [rad] the driver applies this period."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         if self._road is None:
             raise ConfigError("a preview driver needs a road: call reset(road, seed) before step()")
         obs = obs.tolist()  # python floats: numpy scalar arithmetic would double the cost

@@ -52,7 +52,7 @@ from neurodob.controllers.base import Driver
 from neurodob.controllers.track import Track
 from neurodob.errors import ConfigError
 from neurodob.seeding import seed_sequence
-from neurodob.signals import E_PSI, E_Y, PSI, S, SPEED, V_Y, X, Y, YAW_RATE
+from neurodob.signals import N_OBS, check_observation, E_PSI, E_Y, PSI, S, SPEED, V_Y, X, Y, YAW_RATE
 from neurodob.vehicle.actuator import SteeringChain
 from neurodob.vehicle.bicycle import BicycleModel
 
@@ -334,6 +334,8 @@ class _HumanDriver(Driver):
 
     def step(self, obs) -> float:
         """Road-wheel angle [rad] the driver applies this period."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         if self._road is None:
             raise ConfigError(f"a {self.config.model} driver needs a road: call reset(road, seed) before step()")
         o = obs.tolist()

@@ -47,7 +47,7 @@ from neurodob.errors import ConfigError
 from neurodob.vehicle.bicycle import BicycleModel
 from neurodob.vehicle.plant_config import PlantConfig
 from neurodob.controllers.base import Controller
-from neurodob.signals import CURVATURE, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, SPEED
+from neurodob.signals import N_OBS, check_observation, CURVATURE, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, SPEED
 
 __all__ = ["LQRWeights", "design_lqr", "LQRDesign", "LQRController", "LQRFeedforwardController", "feedforward_coefficients",
            "speed_schedule", "GainSchedule"]
@@ -196,6 +196,8 @@ class LQRController(Controller):
 
     def step(self, obs) -> float:
         """-K x [rad] (K at the measured speed when scheduled)."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         obs = obs.tolist()  # python floats: ~4x faster than numpy scalar arithmetic
         if self._sched is not None:
             k1, k2, k3, k4, _, _ = self.gains_at(obs[SPEED])
@@ -220,6 +222,8 @@ class LQRFeedforwardController(LQRController):
 
     def step(self, obs) -> float:
         """-K x + delta_ff [rad]."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         obs = obs.tolist()
         v = obs[SPEED]
         if self._sched is not None:

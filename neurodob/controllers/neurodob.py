@@ -27,6 +27,7 @@ from neurodob.errors import InputError
 from neurodob.learning.features import CurvatureTable, parse_features
 from neurodob.learning.runtime import FoldedMLP
 from neurodob.vehicle.bicycle import BicycleModel
+from neurodob.signals import N_OBS, check_observation
 
 __all__ = ["NeuroDOBController"]
 
@@ -143,6 +144,8 @@ class NeuroDOBController(Controller):
 
     def step(self, obs: np.ndarray) -> float:
         """Commanded road-wheel angle [rad] for one observation (``neurodob.signals`` layout)."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         o = obs.tolist()  # python floats: faster than numpy scalars, same IEEE arithmetic
         if self.schedule is None:
             u = -(self._k0 * o[0] + self._k1 * o[1] + self._k2 * o[2] + self._k3 * o[3])

@@ -64,7 +64,7 @@ from neurodob.config import Checked, bounded
 from neurodob.controllers.base import Controller
 from neurodob.controllers.lqr import GainSchedule, LQRWeights, design_lqr
 from neurodob.errors import ConfigError
-from neurodob.signals import E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, S, SPEED
+from neurodob.signals import N_OBS, check_observation, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, S, SPEED
 from neurodob.vehicle.bicycle import BicycleModel
 
 __all__ = ["PreviewConfig", "PreviewController", "preview_gains", "augmented_system", "TAILS", "PREVIEW_WEIGHTS",
@@ -243,6 +243,8 @@ class PreviewController(Controller):
 
     def step(self, obs) -> float:
         """-K x - Kp . p [rad] (K, Kp and the window's spacing at the measured speed when scheduled)."""
+        if type(obs) is not np.ndarray or len(obs) != N_OBS:  # one line for a wrong vector, not an IndexError
+            obs = check_observation(obs, f"{type(self).__name__}.step(obs)")
         o = obs.tolist()
         if self._sched is not None:
             v = o[SPEED]
