@@ -382,3 +382,22 @@ def test_i25_surface_under_a_road_that_passes_over_itself_is_the_near_level():
             x, y, z = road.position(s, lat)
             out = road.packed.surface_under(x, y, z + 0.3)   # 0.3 m up: the normal is tilted 1 %, the foot 3 mm on
             assert abs(out[6] - s) < 0.01 and abs(out[7] - lat) < 0.01 and abs(out[2] - z) < 0.01, (s, lat, out[6])
+
+
+def test_the_wheels_start_on_the_near_level_of_a_road_that_passes_over_itself():
+    """The same loop (7 km, 1 km radius, climbing 1 %): the contact's first foot-point search was in plan only,
+    so the wheels started on the level 63 m above and a 1 s run ended 20 m/s off its set speed. In 3-D they
+    start under the car: the car drives on at its set speed."""
+    from neurodob.controllers import make_controller
+    from neurodob.road.geometry import Road, RoadSegment, RoadSpec
+    from neurodob.sim.rollout import rollout
+    from neurodob.vehicle.plant import Plant
+    from neurodob.vehicle.plant_config import load_plant
+
+    cfg = load_plant("default")
+    road = Road(RoadSpec(segments=(RoadSegment(7000.0, -0.001, -0.001, grade_start=0.01),), name="loop"))
+    traj = rollout(make_controller("lqr", plant=cfg), plant=Plant(cfg, road), duration_s=1.0, seed=0, record_qpos=False)
+    from neurodob import signals as S
+
+    assert traj.info["termination"] == "time_limit"
+    assert abs(traj.obs[-1, S.SPEED] - cfg.speed.speed_mps) < 0.5 and np.max(np.abs(traj.e_y_m)) < 0.05

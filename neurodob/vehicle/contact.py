@@ -319,8 +319,11 @@ class RoadContact:
         P = self.packed
         wheel_centres(data.qpos, self.hub_pos, self.susp_axis, self.susp_qadr, self.centres)
         for k in range(4):
-            x, y = self.centres[k, 0], self.centres[k, 1]
-            self.hint[k] = int(min(np.argmin(np.hypot(P.G[:, 1] - x, P.G[:, 2] - y)), P.last))
+            # the nearest centreline node in 3-D (in plan only, a road that passes over itself gave the level
+            # above or below: a 1 km-radius loop climbing 1 % started the wheels on the upper level)
+            x, y, z = self.centres[k, 0], self.centres[k, 1], self.centres[k, 2]
+            d2 = (P.G[:, 1] - x) ** 2 + (P.G[:, 2] - y) ** 2 + (P.T[:, 0] - z) ** 2
+            self.hint[k] = int(min(np.argmin(d2), P.last))
         _lay_planes(data.qpos, data.mocap_pos, data.mocap_quat, prm, P.G, P.E, P.T, P.R, P.RP, P.MU, self.hint,
                     self.hub_pos, self.susp_axis, self.susp_qadr, self.plane_ids, self.centres, self.normals, P.last,
                     P.nmax, self.scratch, self.gaps)
