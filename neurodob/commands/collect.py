@@ -28,7 +28,10 @@ def run(args) -> int:
     with output(args.out, inputs=[args.road, args.driver, args.plant, args.sensors], what="--out") as out:
         from neurodob.controllers.driver import load_driver
 
-        road, driver, plant = load_road(args.road), load_driver(args.driver), load_plant(args.plant)
+        from neurodob.road.geometry import run_reach_m
+
+        road = load_road(args.road, reach_m=run_reach_m(args.duration))   # a long road only as far as the run gets
+        driver, plant = load_driver(args.driver), load_plant(args.plant)
         from neurodob.sensing import load_sensors
 
         sensors = None if args.sensors is None else load_sensors(args.sensors)

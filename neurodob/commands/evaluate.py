@@ -63,14 +63,12 @@ def evaluate(road, controller: str, driver=None, model=None, plant="default", du
     also reports :func:`neurodob.sensing.sensing_metrics` (estimate and camera against the truth, NEES)."""
     from neurodob.config import check_range
     from neurodob.vehicle.plant_config import load_plant
-    from neurodob.road.geometry import load_road
+    from neurodob.road.geometry import load_road, run_reach_m
 
     if duration_s is not None:
         check_range("--duration", duration_s, 0.0, 1e5, lo_open=True)
     check_range("--seed", seed, 0, 2**63 - 1)
-    # a run of duration_s cannot get further than 60 m/s (the plant's top speed) for that long, plus its
-    # preview and speed profile's look-ahead: a long road is built only that far (road_head)
-    road_obj = load_road(road, reach_m=None if duration_s is None else 1.5 * 60.0 * duration_s + 1000.0)
+    road_obj = load_road(road, reach_m=run_reach_m(duration_s))   # a long road only as far as the run can get
     cfg = load_plant(plant)
     from neurodob.controllers.driver import load_driver
 

@@ -68,10 +68,10 @@ def run(args) -> int:
     gl.check_backend()  # one line with the fix, before MuJoCo's rendering is needed (or MuJoCo is imported)
 
     from neurodob.vehicle.plant_config import load_plant
-    from neurodob.road.geometry import load_road
+    from neurodob.road.geometry import load_road, run_reach_m
 
     cfg = load_plant(args.plant)   # the files first: a bad one costs no simulator imports
-    road = load_road(args.road)
+    road = load_road(args.road, reach_m=run_reach_m(args.duration))   # a long road only as far as the run gets
     from neurodob.sensing import load_sensors
 
     sensors = None if args.sensors is None else load_sensors(args.sensors)

@@ -788,6 +788,13 @@ def generate_road_spec(params: RoadGeneratorParams, seed: int | np.random.SeedSe
                     friction=params.friction)
 
 
+def run_reach_m(duration_s: float | None) -> float | None:
+    """How far along a road [m] a run of ``duration_s`` [s] can need it (None: the whole road): 1.5 x the
+    plant's top speed (60 m/s) x the duration, plus 1000 m for the preview, the speed profile's look-ahead and
+    what a video shows ahead. For :func:`load_road`'s ``reach_m``."""
+    return None if duration_s is None else 1.5 * 60.0 * float(duration_s) + 1000.0
+
+
 def road_head(road: "Road | RoadSpec", length_m: float) -> RoadSpec:
     """The first whole segments of ``road`` that reach ``length_m`` [m] (all of them if the road is shorter):
     what a run that cannot get further needs (a 1 s run at <= 60 m/s, its preview and speed profile: a few
