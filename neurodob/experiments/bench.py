@@ -56,7 +56,8 @@ TARGETS = {"overhead_ratio": ("<=", 1.2), "realtime_factor_neurodob": (">=", 220
            "dm_control_neurodob_overhead_ratio": ("<=", 1.5),
            "closed_loop_preview_over_lqr": ("<=", 1.2), "surface_step_ratio": ("<=", 1.3),
            "neurodob_inference_us": ("<=", 30.0), "process_pool_speedup": (">=", 1.85),
-           "tracker_update_us": ("<=", 5.0)}  # the projection's cost was a unit-test timing; its target lives here
+           "tracker_update_us": ("<=", 5.0), "vector_env_overhead_ratio": ("<=", 1.1),
+           "gym_overhead_ratio": ("<=", 1.7), "sensors_cost_fraction": ("<=", 0.10)}  # the projection's cost was a unit-test timing; its target lives here
 REQUIRED_KEYS = ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s", "overhead_ratio",
                  "realtime_factor_neurodob", "neurodob_inference_us", "render_fps")
 ROAD = "map2"
@@ -574,14 +575,16 @@ def _machine() -> dict:
     return {"cpu": cpu, "cpus": n_cpu, "python": platform.python_version(), "versions": vers}
 
 
-SECTIONS = ("training", "closed_loop", "surface", "inference", "render", "pool", "ray")
+SECTIONS = ("training", "closed_loop", "surface", "inference", "rl", "sensors", "render", "pool", "ray")
 # the headline numbers of each section: reported missing (None, with the reason) when the section is
 # skipped or cannot run
 SECTION_KEYS = {"training": ("training_s_per_epoch",),
                 "closed_loop": ("floor_steps_per_s", "closed_loop_neurodob_control_steps_per_s", "overhead_ratio",
                                 "realtime_factor_neurodob"),
                 "surface": ("surface_step_ratio",),
-                "inference": ("neurodob_inference_us",), "render": ("render_fps", "mp4_encode_fps"),
+                "inference": ("neurodob_inference_us",),
+                "rl": ("vector_env_overhead_ratio", "gym_overhead_ratio"), "sensors": ("sensors_cost_fraction",),
+                "render": ("render_fps", "mp4_encode_fps"),
                 "pool": ("process_pool_speedup",), "ray": ("ray_task_overhead_ms",)}
 SKIPPED = "skipped"
 
@@ -867,6 +870,82 @@ def _section_inference(ctx: _Context) -> Section:
     return _bench_inference(ctx.ckpt, ctx.ctrls["neurodob"], 5_000 if ctx.quick else 20_000, min(ctx.reps, 7))
 
 
+def _section_rl(ctx: _Context) -> Section:
+    """The RL paths against the bare plant (``Plant.step`` + ``Plant.observation`` on the same plants), in
+    this thread's CPU time, alternating: the vector env at N = 64 per car-step
+    (:func:`neurodob.tasks.vector_env.measure_overhead`) and one Gymnasium env (``LaneKeepingGymEnv.step``)."""
+    sec = Section()
+    try:
+        import gymnasium  # noqa: F401
+    except ImportError as exc:
+        return sec.lack(SECTION_KEYS["rl"], exc)
+    from neurodob.tasks.gym_env import LaneKeepingGymEnv
+    from neurodob.tasks.vector_env import measure_overhead
+
+    reps = max(MIN_REPEATS, 5 if ctx.quick else 9)
+    vec = measure_overhead(num_envs=8 if ctx.quick else 64, repeats=reps)
+    sec.median("vector_env_overhead_ratio", vec["ratios"])   # per repeat, alternating with the bare plants
+    sec.values["vector_env_us_per_car_step"] = float(vec["vector_us"])
+    env = LaneKeepingGymEnv("map2", task_kwargs={"random": 0, "time_limit": 1e5})
+    obs, _ = env.reset(seed=0)
+    plant = env.unwrapped._env.physics.plant if hasattr(env.unwrapped, "_env") else None
+    if plant is None:
+        return sec.lack("gym_overhead_ratio", "unavailable: the Gym env's plant")
+    chunk = 100 if ctx.quick else 400
+    act = np.zeros(1)
+
+    def gym_chunk():
+        nonlocal obs
+        t = CLOCK()
+        for _ in range(chunk):
+            act[0] = -0.2 * obs[0] - 1.0 * obs[2]
+            obs = env.step(act)[0]
+        return (CLOCK() - t) / chunk
+
+    def bare_chunk():
+        t = CLOCK()
+        o = plant.observation()
+        for _ in range(chunk):
+            plant.step(-0.2 * o[0] - 1.0 * o[2])
+            o = plant.observation()
+        return (CLOCK() - t) / chunk
+
+    ratios = []
+    for _ in range(reps):
+        g, b = _timed(gym_chunk), _timed(bare_chunk)
+        ratios.append(g / b)
+    sec.median("gym_overhead_ratio", ratios)
+    env.close()
+    return sec
+
+
+def _section_sensors(ctx: _Context) -> Section:
+    """What the sensors and the estimator cost: LQR+FF on the lean runner's Python path (sensors run there)
+    through ``production`` against the same run on the true state, alternating; ``sensors_cost_fraction`` is
+    the extra time as a fraction of the true-state control step."""
+    from neurodob.controllers import make_controller
+    from neurodob.sensing import load_sensors
+    from neurodob.sim.rollout import rollout
+
+    sec = Section()
+    prod = load_sensors("production")
+    ctl = make_controller("lqr-ff", plant=ctx.cfg)
+    T = 2.0 if ctx.quick else 8.0
+
+    def run(sensors):
+        def go():
+            rollout(ctl, plant=ctx.plant, duration_s=T, seed=0, record_qpos=False, sensors=sensors, kernel=False)
+        return go
+
+    run(prod)()   # compile the filter's kernels outside the timing
+    fr = []
+    for _ in range(max(MIN_REPEATS, 5 if ctx.quick else 9)):
+        plain, sens = _timed(run(None)), _timed(run(prod))
+        fr.append((sens - plain) / plain)
+    sec.median("sensors_cost_fraction", fr)
+    return sec
+
+
 def _section_render(ctx: _Context) -> Section:
     return _bench_render(ctx.plant, 20 if ctx.quick else 60, 2 if ctx.quick else 3, ctx.tmp)
 
@@ -881,12 +960,12 @@ def _section_ray(ctx: _Context) -> Section:
 
 # section name -> function(context) -> Section, run in the order of SECTIONS (a new measurement is a new entry)
 SECTION_FUNCTIONS = {"training": _section_training, "closed_loop": _section_closed_loop, "surface": _section_surface,
-                     "inference": _section_inference,
+                     "inference": _section_inference, "rl": _section_rl, "sensors": _section_sensors,
                      "render": _section_render, "pool": _section_pool, "ray": _section_ray}
 _SAY = {"training": "training a NeuroDOB network on synthetic data",
         "closed_loop": "closed loop: floor, plant, lean runner, dm_control", "surface": "3-D road surface",
-        "inference": "inference",
-        "render": "render and MP4", "pool": "process pool", "ray": "Ray"}
+        "inference": "inference", "rl": "vector env and Gym against the bare plant",
+        "sensors": "sensors and estimator cost", "render": "render and MP4", "pool": "process pool", "ray": "Ray"}
 
 
 def run_bench(quick: bool = False, plant="default", model: str | None = None,

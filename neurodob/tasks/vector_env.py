@@ -352,7 +352,7 @@ def measure_overhead(num_envs: int = 64, task_name: str = "map2", chunk_steps: i
     ``Plant.observation`` on the same N plants, under a proportional steering law (numpy, once per batch).
 
     Returns ``vector_us`` and ``plant_us`` (the median per car-step [us]), their ``*_spread_us`` (max - min
-    over the repeats) and ``overhead_ratio`` (the ratio of the medians). ``timer`` defaults to
+    over the repeats), ``overhead_ratio`` (the ratio of the medians) and ``ratios`` (each repeat's own). ``timer`` defaults to
     ``time.thread_time`` (this thread's CPU time: the least disturbed by other processes on a shared machine).
     """
     import statistics
@@ -387,4 +387,5 @@ def measure_overhead(num_envs: int = 64, task_name: str = "map2", chunk_steps: i
         b.append(bare())
     vm, bm = statistics.median(v), statistics.median(b)
     return {"num_envs": n, "vector_us": vm * 1e6, "plant_us": bm * 1e6, "vector_spread_us": (max(v) - min(v)) * 1e6,
-            "plant_spread_us": (max(b) - min(b)) * 1e6, "overhead_ratio": vm / bm}
+            "plant_spread_us": (max(b) - min(b)) * 1e6, "overhead_ratio": vm / bm,
+            "ratios": [x / y for x, y in zip(v, b)]}
