@@ -5,7 +5,7 @@
 # Grid: cutoff 0.5-5 Hz (the usual DOB range: the residual differentiates measured states, so a real
 # car's sensor noise bounds the bandwidth; this simulator has no sensor noise, and its e_y keeps
 # falling above 5 Hz), order 1-3, projection steady_state / least_squares (see
-# neurodob/controllers/dob.py). The chosen point is DOBConfig's default; README, "Baselines", has
+# neurodob/controllers/dob.py). The chosen point is DOBConfig's default; docs/results.md, "Baselines", has
 # the table this prints. 2 controllers x 42 points + 2 above the grid = 86 runs, about 30 s on 2 cores.
 name: dob_tuning
 roads: [map1]

@@ -3,7 +3,7 @@
 # error not weighted) x horizon N (control steps of 0.01 s, 0-150; N = 0 is plain LQR with those weights,
 # N = 1 with the 'hold' tail is LQR+FF), tail 'hold'; three 'zero'-tail points for comparison. The
 # chosen point is the default (neurodob/controllers/preview.py: PREVIEW_WEIGHTS, PreviewConfig);
-# README, "Baselines", has the table.
+# docs/results.md, "Baselines", has the table.
 #   neurodob sweep examples/preview_tuning.yaml --out out/sweeps/preview_tuning
 # 183 runs, about 1 minute on 2 cores.
 name: preview_tuning

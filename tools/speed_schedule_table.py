@@ -1,4 +1,4 @@
-"""The README's speed-profile table: e_y RMSE [mm] of the model-based controllers on map2 and map3 when the
+"""The speed-profile table of docs/results.md: e_y RMSE [mm] of the model-based controllers on map2 and map3 when the
 default plant brakes into curves (``speed.profile: curves``), each designed once at the top speed ("fixed")
 and scheduled over the measured speed ("scheduled", what ``make_controller`` builds for such a plant and
 ``neurodob evaluate --speed-profile curves --lat-accel-limit A`` runs).

@@ -46,7 +46,7 @@ Details:
   (the previous observation's). At constant speed nothing is scheduled.
 * Tuned on map1 only (default plant, 100 s) over cutoff 0.5-7 Hz, order 1-3 and both projections:
   ``examples/dob_tuning.yaml`` (``neurodob sweep examples/dob_tuning.yaml``); the defaults below are
-  its best e_y RMSE (see README, "Baselines").
+  its best e_y RMSE (see docs/results.md, "Baselines").
 """
 from __future__ import annotations
 

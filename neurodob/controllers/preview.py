@@ -36,7 +36,7 @@ designed at each speed of the grid and interpolated linearly in the measured ``o
 LQR's :class:`~neurodob.controllers.lqr.GainSchedule`, and the window's points are spaced by the
 measured V_x T_s (the window stays N control steps of travel). At constant speed nothing is scheduled
 and the controller is exactly the unscheduled one. The previewed curvature is read exactly from the road's dense grid (on which it is
-piecewise linear) by a compiled loop. Defaults, tuned on map1 only (``examples/preview_tuning.yaml``; README,
+piecewise linear) by a compiled loop. Defaults, tuned on map1 only (``examples/preview_tuning.yaml``; docs/results.md,
 "Baselines"): Bryson e_y,max = 0.5 m as the paper's LQR, e_psi unweighted (e_psi,max = 0; the paper's
 0.1 rad is a heavy weight, and in a curve e_psi is mostly the sideslip, which no steering removes: the
 optimum then fights it at the expense of e_y; 1 rad is within 0.5 % of unweighted) (``PREVIEW_WEIGHTS``),
