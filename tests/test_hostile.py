@@ -1244,7 +1244,9 @@ def test_a_sigkilled_sweep_resumes_to_the_serial_results_and_its_lock_is_taken_o
     from neurodob.experiments.sweep import read_results
 
     cfg = tmp_path / "sw.yaml"
-    cfg.write_text("roads: [map1]\ncontrollers: [lqr, lqr-ff]\nseeds: [0, 1, 2]\nduration_s: 3.0\n")
+    # 12 runs of 60 s: long enough that the kill comes mid-sweep even on the compiled runner (6 runs of 3 s
+    # finished before the first result line was seen)
+    cfg.write_text("roads: [map1]\ncontrollers: [lqr, lqr-ff]\nseeds: [0, 1, 2, 3, 4, 5]\nduration_s: 60.0\n")
     out, ref = tmp_path / "sw", tmp_path / "ref"
     p = _subprocess(["sweep", cfg, "--out", out, "--executor", "process", "--workers", "2", "--quiet"], tmp_path,
                     start_new_session=True)
@@ -1262,5 +1264,5 @@ def test_a_sigkilled_sweep_resumes_to_the_serial_results_and_its_lock_is_taken_o
     assert cli(["sweep", cfg, "--out", ref, "--executor", "serial", "--quiet"]).rc == 0
     got = {r["run_id"]: r["metrics"] for r in read_results(out / "results.jsonl") if r["status"] == "ok"}
     want = {r["run_id"]: r["metrics"] for r in read_results(ref / "results.jsonl")}
-    assert len(want) == 6 and got == want  # none lost, none different (bit-identical metrics)
-    assert 1 <= n_before < 6  # the kill came mid-sweep
+    assert len(want) == 12 and got == want  # none lost, none different (bit-identical metrics)
+    assert 1 <= n_before < 12  # the kill came mid-sweep
