@@ -92,14 +92,36 @@ def simulate_linear(ctrl, curvature_1pm=CURVATURE_1PM, d_rad=0.0, seconds=30.0, 
 
 # -- LQR ---------------------------------------------------------------------------------------------
 def test_lqr_gain_equals_python_control_dlqr_for_bryson_weights():
-    ct = pytest.importorskip("control")
+    import control as ct   # a dependency: the reference design_lqr no longer imports (1.1 s of start-up)
+
     Q, R = LQRWeights().matrices()
     np.testing.assert_allclose(Q, np.diag([4.0, 0.0, 100.0, 0.0]))
     K_ref, _, _ = ct.dlqr(MODEL.Phi, MODEL.Gamma, Q, R)
     ctrl = LQRController(MODEL)
-    np.testing.assert_allclose(ctrl.K, np.asarray(K_ref).reshape(1, 4), rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(ctrl.K, np.asarray(K_ref).reshape(1, 4))   # to the bit
     x = np.array([0.3, -0.1, 0.02, 0.05])
     assert ctrl.step(linear_obs(x, 0.0, 0.0)) == pytest.approx(-(ctrl.K @ x).item(), rel=1e-12)
+
+
+@pytest.mark.parametrize("plant", ["nominal", "default", "realistic", "commonroad_v2"])
+def test_dlqr_gain_is_python_controls_dlqr_to_the_bit(plant):
+    """neurodob's own DARE-based gain reproduces python-control's dlqr (its scipy path) exactly, for every plant
+    profile, at several speeds and weights (so no number moved when the import of python-control left start-up)."""
+    import dataclasses
+
+    import control as ct
+
+    from neurodob.controllers.lqr import dlqr_gain
+    from neurodob.vehicle.bicycle import BicycleModel
+    from neurodob.vehicle.plant_config import load_plant
+
+    base = BicycleModel.from_plant(load_plant(plant))
+    for vx in (5.0, 13.9, 30.0):
+        model = dataclasses.replace(base, vx_mps=vx) if dataclasses.is_dataclass(base) else base
+        for w in (LQRWeights(), LQRWeights(e_y_max_m=0.1), LQRWeights(e_y_max_m=2.0, e_psi_max_rad=0.1)):
+            Q, R = w.matrices()
+            K_ref, _, _ = ct.dlqr(model.Phi, model.Gamma, Q, R)
+            np.testing.assert_array_equal(dlqr_gain(model.Phi, model.Gamma, Q, R), np.asarray(K_ref))
 
 
 def test_lqr_closed_loop_eigenvalues_inside_unit_circle():

@@ -49,7 +49,7 @@ from neurodob.vehicle.plant_config import PlantConfig
 from neurodob.controllers.base import Controller
 from neurodob.signals import N_OBS, check_observation, CURVATURE, E_PSI, E_PSI_DOT, E_Y, E_Y_DOT, SPEED
 
-__all__ = ["LQRWeights", "design_lqr", "LQRDesign", "LQRController", "LQRFeedforwardController", "feedforward_coefficients",
+__all__ = ["LQRWeights", "design_lqr", "dlqr_gain", "LQRDesign", "LQRController", "LQRFeedforwardController", "feedforward_coefficients",
            "speed_schedule", "GainSchedule"]
 
 
@@ -73,13 +73,27 @@ class LQRWeights(Checked):
         return np.diag(q), np.array([[1.0 / self.steer_max_rad**2]])
 
 
-def design_lqr(model: BicycleModel, weights: LQRWeights = LQRWeights()) -> np.ndarray:
-    """Gain K (1x4) of ``control.dlqr`` on (Phi, Gamma); raises unless Phi - Gamma K is Schur."""
-    import control as ct
+def dlqr_gain(Phi: np.ndarray, Gamma: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The discrete LQR gain K of ``x+ = Phi x + Gamma u``, cost ``x'Qx + u'Ru``: the stabilising solution X
+    of the discrete algebraic Riccati equation (``scipy.linalg.solve_discrete_are``), then
+    ``K = (Gamma' X Gamma + R)^-1 Gamma' X Phi``. The same operations, in the same order, as python-control's
+    ``dlqr`` on its scipy path (no slycot), so K is that function's to the bit (tested), without importing
+    python-control (1.1 s of every command's start-up: it loads matplotlib.pyplot, scipy.signal, scipy.stats)."""
+    import scipy.linalg as sl
 
+    A = np.array(Phi, ndmin=2, dtype=float)
+    B = np.array(Gamma, ndmin=2, dtype=float)
+    Q = np.array(Q, ndmin=2, dtype=float)
+    R = np.array(R, ndmin=2, dtype=float)
+    S = np.zeros((Q.shape[0], R.shape[1]))
+    X = sl.solve_discrete_are(A, B, Q, R, e=None, s=S)
+    return sl.solve(B.T @ X @ B + R, B.T @ X @ A + S.T)
+
+
+def design_lqr(model: BicycleModel, weights: LQRWeights = LQRWeights()) -> np.ndarray:
+    """Gain K (1x4) of the discrete LQR (:func:`dlqr_gain`) on (Phi, Gamma); raises unless Phi - Gamma K is Schur."""
     Q, R = weights.matrices()
-    K, _, _ = ct.dlqr(model.Phi, model.Gamma, Q, R)
-    K = np.asarray(K, dtype=float).reshape(1, 4)
+    K = np.asarray(dlqr_gain(model.Phi, model.Gamma, Q, R), dtype=float).reshape(1, 4)
     rho = max(abs(np.linalg.eigvals(model.Phi - model.Gamma @ K)))
     if not rho < 1.0 or not math.isfinite(rho):
         raise ConfigError(f"LQR closed loop is not Schur (spectral radius {rho:.6f}); check weights and speed")
