@@ -114,7 +114,7 @@ def run(args) -> int:
     from neurodob.controllers.driver import load_driver
     from neurodob.errors import ConfigError
     from neurodob.io import atomic_write, json_text, output
-    from neurodob.road.geometry import load_road
+    from neurodob.road.geometry import load_road, run_reach_m
     from neurodob.vehicle.plant_config import load_plant
 
     if args.log:
@@ -125,6 +125,8 @@ def run(args) -> int:
     args.rounds = 3 if args.rounds is None else args.rounds
     args.method = args.method or "dagger"
     check_range("--seed", args.seed, 0, 2**63 - 1)
+    if args.duration is not None:   # before the roads are read (their reach follows from it)
+        check_range("--duration", args.duration, 0.0, 3600.0, lo_open=True)
     if args.method not in ("dagger", "dart"):
         raise ConfigError("unknown method; allowed: dagger, dart", field="--method", value=args.method)
     opts = {"rounds": args.rounds, "method": args.method, "duration_s": args.duration}
@@ -138,8 +140,10 @@ def run(args) -> int:
     with output(args.out, inputs=[*args.road, *(args.validation_road or []), args.driver, args.plant, args.config,
                                   args.sensors],
                 what="--out") as out:
-        roads = [load_road(r) for r in args.road]
-        val_roads = [load_road(r) for r in args.validation_road] if args.validation_road else None
+        # a long road only as far as --duration reaches (its validation family is then measured on that part)
+        reach = run_reach_m(args.duration)
+        roads = [load_road(r, reach_m=reach) for r in args.road]
+        val_roads = [load_road(r, reach_m=reach) for r in args.validation_road] if args.validation_road else None
         driver, plant = load_driver(args.driver), load_plant(args.plant)
         from neurodob.sensing import load_sensors
 
