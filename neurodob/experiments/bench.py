@@ -96,6 +96,22 @@ def _failed(exc: BaseException) -> str:
     return f"failed: {type(exc).__name__}{': ' + first if first else ''}"
 
 
+def _floor_timer(plant, n_phys: int) -> Callable[[], float]:
+    """A block timing ``n_phys`` bare ``mj_step`` calls of ``plant``'s model (reset first): the floor [s/step]."""
+    import mujoco
+
+    m, d = plant.model, plant.data
+
+    def floor():
+        plant.reset(seed=0)
+        step = mujoco.mj_step
+        t0 = CLOCK()
+        for _ in range(n_phys):
+            step(m, d)
+        return (CLOCK() - t0) / n_phys
+    return floor
+
+
 def spread_of(samples) -> dict:
     """Median and spread of repeated measurements: ``median``, ``min``, ``q25``, ``q75``, ``max``, ``repeats``."""
     a = np.asarray([x for x in samples if x is not None and math.isfinite(x)], float)
@@ -199,21 +215,12 @@ def _bench_inference(ckpt: dict, ctrl, n: int, reps: int) -> "Section":
 def _closed_loop_blocks(plant, controllers: dict, n_ctrl: int, use_dm: bool, python_plant=None):
     """Timed blocks (name -> fn returning seconds per unit) for one repetition; ``python_plant``: the same
     plant on the Python step path (``plant_step_python``), when ``plant`` runs the C path."""
-    import mujoco
-
     from neurodob.sim.rollout import rollout
 
-    m, d = plant.model, plant.data
     n_phys = n_ctrl * plant.n_substeps
     blocks = {}
 
-    def floor():
-        plant.reset(seed=0)
-        step = mujoco.mj_step
-        t0 = CLOCK()
-        for _ in range(n_phys):
-            step(m, d)
-        return (CLOCK() - t0) / n_phys
+    floor = _floor_timer(plant, n_phys)
 
     def plant_step(plant=plant):
         plant.reset(seed=0)
@@ -320,8 +327,6 @@ def _flat_radial_blocks(cfg, road, controllers: dict, n_ctrl: int) -> dict:
     """The same car on its radial tyres on the flat road (``tyre.flat_road_vertical: radial_spring``, opt-in):
     its own floor (bare ``mj_step`` of its model: the wheels touch nothing) and the lean runner's LQR and
     NeuroDOB on it (``flat_radial_*``). Nothing to time when ``cfg``'s tyre has no radial spring."""
-    import mujoco
-
     from neurodob.sim.rollout import rollout
     from neurodob.vehicle.plant import Plant
 
@@ -330,17 +335,10 @@ def _flat_radial_blocks(cfg, road, controllers: dict, n_ctrl: int) -> dict:
     radial = cfg if cfg.tyre.flat_road_vertical == "radial_spring" else cfg.replace(
         **{"tyre.flat_road_vertical": "radial_spring"})
     plant = Plant(radial, road)
-    m, d = plant.model, plant.data
     n_phys = n_ctrl * plant.n_substeps
     dt = plant.control_timestep_s
 
-    def floor():
-        plant.reset(seed=0)
-        step = mujoco.mj_step
-        t0 = CLOCK()
-        for _ in range(n_phys):
-            step(m, d)
-        return (CLOCK() - t0) / n_phys
+    floor = _floor_timer(plant, n_phys)
 
     blocks = {"flat_radial_floor": floor}
     for name in ("lqr", "neurodob"):
