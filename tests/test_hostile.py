@@ -873,8 +873,10 @@ def test_ctrl_c_exits_130_with_one_line_and_nothing_left(tmp_path, command, pare
     parent started the command with SIGINT ignored (a script's background job, ``neurodob ... &``: the run
     went on to its end, exit 0)."""
     D.save_dataset(tmp_path / "d.npz", synthetic_columns(3000), {"road": "synthetic"})
-    (tmp_path / "long.yaml").write_text("name: long\nsegments:\n  - {length_m: 9000, curvature_start_1pm: 0.001, "
-                                        "curvature_end_1pm: 0.001}\n")
+    # 40 km: a run of minutes even on the compiled runner (9 km could end in under 5 s of CPU since start-up
+    # lost python-control's import: "finished before the interrupt")
+    (tmp_path / "long.yaml").write_text("name: long\nsegments:\n" + "  - {length_m: 10000, curvature_start_1pm: 0.001, "
+                                        "curvature_end_1pm: 0.001}\n" * 4)
     (tmp_path / "slow.yaml").write_text("max_epochs: 1000000\nearly_stop_patience: 1000000\n")
     argv = {"train": ["train", "--data", "d.npz", "--out", "m.pt", "--config", "slow.yaml", "--quiet"],
             "collect": ["collect", "--road", "long.yaml", "--out", "c.npz"],
