@@ -315,7 +315,7 @@ def production_runs(plants):
 @pytest.mark.parametrize("road", ["map1", "map2"])
 def test_production_estimate_beats_the_camera_noise(production_runs, road):
     _, m, sm = production_runs[road, True]
-    assert m["termination"] != "off_road"
+    assert m["termination"] != "left_lane"
     sigma = load_sensors("production").camera.e_y_noise_std_m
     assert sm["rmse_estimate_e_y_m"] < 0.6 * sigma        # map1 13 mm, map2 11 mm against 30 mm
     assert sm["rmse_measurement_e_y_m"] > sigma            # the held, late camera is worse than its own noise

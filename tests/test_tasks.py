@@ -17,6 +17,7 @@ from neurodob.controllers.lqr import design_lqr
 from neurodob.vehicle.bicycle import BicycleModel
 from neurodob.vehicle.plant import PlantDivergence
 from neurodob.sim.rollout import rollout
+from neurodob.sim.termination import Termination
 from neurodob.tasks import lane_keeping
 
 TASK_IDS = [f"{d}/{t}" for d, t in tasks.ALL_TASKS]
@@ -194,7 +195,10 @@ def test_physics_divergence_ends_the_episode_with_a_reason(monkeypatch):
     monkeypatch.setattr(env.physics.plant, "step", diverge)
     ts = env.step([0.0])
     assert ts.last() and ts.discount == 0.0 and ts.reward == 0.0
-    assert env.physics.termination_reason.startswith("diverged: physics diverged")
+    assert env.physics.termination_reason is Termination.DIVERGED == "diverged"
+    assert env.physics.termination_detail == "physics diverged at t = 0.01 s (test)"
+    env.reset()
+    assert env.physics.termination_reason is None and env.physics.termination_detail is None
     assert all(np.isfinite(v).all() for v in ts.observation.values())
 
 
@@ -206,7 +210,7 @@ def test_leaving_the_lane_ends_the_episode_with_discount_zero():
     ts = env.reset()
     while not ts.last():
         ts = env.step([0.3])
-    assert ts.discount == 0.0 and env.physics.termination_reason == "left_lane"
+    assert ts.discount == 0.0 and env.physics.termination_reason is Termination.LEFT_LANE
     assert abs(ts.observation["e_y"][0]) > limit
 
 

@@ -214,6 +214,7 @@ def run_episode(env, controller, seed: int) -> dict:
     departure; on a task with non-ideal sensors also ``rmse_estimate_e_y_m`` (the e_y the sensors reported
     against the truth [m]) and ``lane_lost_fraction``. Every other metric is on the true state."""
     from neurodob.signals import E_Y
+    from neurodob.sim.termination import Termination
     from neurodob.tasks import ControllerPolicy
 
     physics, task = env.physics, env.task
@@ -241,11 +242,11 @@ def run_episode(env, controller, seed: int) -> dict:
         rate_sq += du * du
         tv += abs(du)
         n += 1
-    reason = physics.termination_reason or "time_limit"
+    reason = physics.termination_reason or Termination.TIME_LIMIT
     out = {"return": ret, "rmse_e_y_m": math.sqrt(sq / n) if n else math.nan, "steps": n,
            "rms_steer_rate_radps": math.sqrt(rate_sq / n) / dt if n else math.nan,
            "steer_total_variation_rad": tv,
-           "termination": reason, "lane_departures": int(reason == "left_lane"),
+           "termination": reason, "lane_departures": int(reason == Termination.LEFT_LANE),
            "discount": float(ts.discount)}
     if sensed:
         out["rmse_estimate_e_y_m"] = math.sqrt(est_sq / n) if n else math.nan

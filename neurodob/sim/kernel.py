@@ -34,6 +34,7 @@ from numba import njit
 from neurodob import signals as S
 from neurodob.controllers.preview import _preview_sum
 from neurodob.learning.runtime import _forward, _forward_general, _forward_mirror
+from neurodob.sim.termination import Termination, left_lane
 from neurodob.vehicle.step_kernel import (KERNEL_ENV, PP_OFF_LIMIT, PP_RECORD, PX_TR_DONE, WIND_MARGIN_S, PlantArrays,
                                           observe_flat, plant_reason, plant_step)
 
@@ -42,7 +43,9 @@ __all__ = ["compiled_reason", "run_compiled", "KERNEL_ENV"]
 # controller kinds (the DOB is a flag on top of the first three)
 C_LQR, C_LQR_FF, C_PREVIEW, C_NEURODOB = range(4)
 # run status
-ST_TIME, ST_END, ST_OFF, ST_BAD_CMD, ST_DIVERGED = range(5)
+ST_TIME, ST_END, ST_LEFT_LANE, ST_BAD_CMD, ST_DIVERGED = range(5)
+_ENDS = (Termination.TIME_LIMIT, Termination.END_OF_ROAD, Termination.LEFT_LANE)   # by status ST_TIME .. ST_LEFT_LANE
+_left_lane = njit(cache=True)(left_lane)   # the one lane-departure test, compiled
 
 # controller parameters CP (float64): gains k1..k4, c0, c2, then the observer's or the network's
 CP_K1, CP_K2, CP_K3, CP_K4, CP_C0, CP_C2 = range(6)
@@ -198,10 +201,10 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
              hub_pos, susp_axis, susp_qadr, centres, normals, gaps, obs, obs_log, cmd_log, tyre_log, qpos_log):
     """Up to ``n`` control steps of the lean runner's loop from the observation ``obs`` (already taken).
 
-    Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_OFF (off road),
+    Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_LEFT_LANE (left the lane),
     ST_BAD_CMD (non-finite command: nothing of that step reached the plant) or ST_DIVERGED."""
     record = PP[PP_RECORD] != 0.0
-    off = PP[PP_OFF_LIMIT]
+    lane_limit = PP[PP_OFF_LIMIT]   # neurodob.sim.termination.plant_lane_limit_m [m]
     nq = qpos.shape[0]
     k = 0
     u = 0.0
@@ -224,10 +227,10 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
                           buf, starts, signs, hub_pos, susp_axis, susp_qadr, centres, normals, gaps):
             return k, ST_DIVERGED, u
         observe_flat(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs)
+        if _left_lane(obs[S.E_Y], lane_limit):   # the precedence of neurodob.sim.termination
+            return k, ST_LEFT_LANE, u
         if PX[PX_TR_DONE] != 0.0:
             return k, ST_END, u
-        if abs(obs[S.E_Y]) > off:
-            return k, ST_OFF, u
     return k, ST_TIME, u
 
 
@@ -403,17 +406,18 @@ def _plant_step_method():
     return Plant.step
 
 
-def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, obs, obs_log, cmd_log, tyre_log,
-                 qpos_log, record_qpos: bool) -> tuple[int, str]:
+def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: float, obs, obs_log, cmd_log, tyre_log,
+                 qpos_log, record_qpos: bool) -> tuple[int, Termination]:
     """The lean runner's loop in one compiled call (``compiled_reason(...)`` must be None): fills the logs
     from row 0, leaves the plant and the controller exactly as the Python loop would; returns
-    ``(steps, termination)``. Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
+    ``(steps, termination)`` (a :class:`~neurodob.sim.termination.Termination`; ``lane_limit_m``: |e_y| [m]
+    beyond which the car has left its lane, :func:`~neurodob.sim.termination.plant_lane_limit_m`). Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
     for a non-finite command, :class:`~neurodob.vehicle.plant.PlantDivergence` when the physics diverges."""
     from neurodob.errors import InputError
     from neurodob.vehicle.plant import PlantDivergence
 
     CI, CP, CS, net, extra, write_ctrl = _controller_spec(controller)
-    A = PlantArrays(plant, preview_m, off_limit, record_qpos)
+    A = PlantArrays(plant, preview_m, lane_limit_m, record_qpos)
     A.load()
     A.gusts_until(plant.time_s + (n + 1) * plant.control_timestep_s + WIND_MARGIN_S)  # the gusts the run can meet
     d = plant.data
@@ -429,4 +433,4 @@ def run_compiled(controller, plant, n: int, preview_m: float, off_limit: float, 
         raise InputError(f"steering command must be finite, got {float(u)!r}")
     if status == ST_DIVERGED:
         raise PlantDivergence(f"physics diverged at t = {plant.time_s:.2f} s (non-finite state or bad acceleration)")
-    return k, ("time_limit", "end_of_road", "off_road")[status]
+    return k, _ENDS[status]

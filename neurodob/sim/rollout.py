@@ -17,12 +17,12 @@ from neurodob import signals as S
 from neurodob.errors import InputError, require_type
 from neurodob.road.geometry import Road
 from neurodob.seeding import seed_sequence
+from neurodob.sim.termination import Termination, left_lane, plant_lane_limit_m
 from neurodob.vehicle.plant import Plant, PlantDivergence
 from neurodob.vehicle.plant_config import PlantConfig
 
 MIN_METRIC_STEPS = 2   # a run shorter than this many control steps has no steering rate: nothing to measure
 MAX_DURATION_S = 1e5   # the longest run [s] (the CLI's --duration limit): its arrays are allocated up front
-OFF_ROAD_FACTOR = 2.0  # |e_y| beyond this many lane widths ends the run ("off_road")
 
 
 @dataclass
@@ -165,6 +165,11 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
         (the reference); True: compiled, or :class:`InputError` saying why not. Both give the same trajectory
         (tests/test_kernel.py); ``info["step_kernel"]`` says which ran (``compiled`` or ``python``), and
         ``$NEURODOB_KERNEL=0`` sends every run to the Python loop.
+
+    The run ends (``info["termination"]``, a :class:`~neurodob.sim.termination.Termination`) when the car leaves
+    its lane (``left_lane``: :func:`~neurodob.sim.termination.left_lane`, the dm_control task's rule), at the end
+    of the road (``end_of_road``), or after ``duration_s`` (``time_limit``); the state that left the lane is
+    not logged (every ``obs`` row is one the controller acted on).
     """
     require_type(plant, (Plant, PlantConfig), "rollout(plant)",
                  "pass a Plant or a PlantConfig (neurodob.vehicle.plant_config.load_plant(name))")
@@ -204,7 +209,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     longitudinal = bool(getattr(controller, "longitudinal", False))
     accel_log = np.full(n, math.nan) if longitudinal else None
     step_accel = controller.accel_cmd_mps2 if longitudinal else None
-    off_limit = OFF_ROAD_FACTOR * road.lane_width_m if road is not None else math.inf
+    lane_limit = plant_lane_limit_m(plant)   # |e_y| [m] beyond which the car has left its lane (inf: no road)
     obs = plant.observation(preview_m=preview_m)
     seen = obs   # what the controller reads: the true vector itself, or the sensors' output
     sense = None
@@ -232,7 +237,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     step_ctrl = controller.step
     step_plant = plant.step
     observe = plant.observation
-    termination = "time_limit"
+    termination = Termination.TIME_LIMIT
     k = 0
     why_python = "kernel=False" if kernel is False else None
     if kernel is not False:
@@ -244,7 +249,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     t0 = time.perf_counter()
     try:
         if why_python is None:
-            k, termination = run_compiled(controller, plant, n, preview_m, off_limit, obs, obs_log, cmd_log,
+            k, termination = run_compiled(controller, plant, n, preview_m, lane_limit, obs, obs_log, cmd_log,
                                           tyre_log, qpos_log, record_qpos)
             n = k   # the Python loop below has nothing left to do
             if sh_ctrls:   # shadows never act: stepped now on the observations they would have seen, in order
@@ -273,11 +278,11 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
             k += 1
             step_plant(u, a)
             observe(obs, preview_m)
-            if plant.road_done:
-                termination = "end_of_road"
+            if left_lane(obs[S.E_Y], lane_limit):   # the precedence of neurodob.sim.termination
+                termination = Termination.LEFT_LANE
                 break
-            if abs(obs[S.E_Y]) > off_limit:
-                termination = "off_road"
+            if plant.road_done:
+                termination = Termination.END_OF_ROAD
                 break
     except PlantDivergence as exc:
         from neurodob.sim.divergence import divergence_hint

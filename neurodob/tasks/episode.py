@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from neurodob.errors import InputError
+from neurodob.sim.termination import Termination
 
 __all__ = ["ControllerPolicy", "run_episode"]
 
@@ -101,8 +102,8 @@ def run_episode(env, controller, seed=None) -> dict:
     the seed the task drew (``env.task.episode_seed``).
 
     Returns the episode's ``return`` (the sum of the rewards), ``rmse_e_y_m`` (on the true state) [m],
-    ``steps``, ``termination`` (the physics' reason, or ``time_limit``), ``lane_departures`` (1 when the car
-    left its lane) and the last ``discount``.
+    ``steps``, ``termination`` (the physics' reason, or ``time_limit``: a
+    :class:`~neurodob.sim.termination.Termination`), ``lane_departures`` (1 when the car left its lane) and the last ``discount``.
     """
     physics, task = env.physics, env.task
     if seed is not None:
@@ -117,7 +118,7 @@ def run_episode(env, controller, seed=None) -> dict:
         e = physics.lateral_error()
         sq += e * e
         n += 1
-    reason = physics.termination_reason or "time_limit"
+    reason = physics.termination_reason or Termination.TIME_LIMIT
     return {"return": ret, "rmse_e_y_m": math.sqrt(sq / n) if n else math.nan, "steps": n,
-            "termination": reason, "lane_departures": int(reason == "left_lane"),
+            "termination": reason, "lane_departures": int(reason == Termination.LEFT_LANE),
             "discount": float(ts.discount)}

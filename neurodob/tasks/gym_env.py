@@ -14,7 +14,7 @@ speed_set, shape (10,)); ``action_space`` a ``Box`` of the task's action spec: s
 steering actuator's range, or with longitudinal control shape (2,), [road-wheel angle [rad],
 acceleration command [m/s^2]] (:mod:`neurodob.tasks.lane_keeping`). ``terminated`` is True when the dm_env episode ends with discount 0 (the
 car left its lane, or the physics diverged); ``truncated`` when it ends with discount 1 (time limit
-or end of road). ``info`` holds ``termination`` (the reason, or None), ``time_s``, ``discount`` and
+or end of road). ``info`` holds ``termination`` (the reason, a :class:`neurodob.sim.termination.Termination`, or None), ``time_s``, ``discount`` and
 ``signals`` (the full :mod:`neurodob.signals` vector a neurodob controller reads: through the task's
 ``sensors`` when it has any, ``task.signals_seen``). Task options that add observations (``speed_set``,
 ``curvature_window`` of ``preview_window_steps``) lengthen the Box in the task's key order.

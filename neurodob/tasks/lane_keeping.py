@@ -89,11 +89,12 @@ the 19); ``random_start=True`` gives any task the ``*_normalised`` tasks' random
 Reward, in [0, 1]: ``exp(-ln(10) * ((e_y / 0.5 m)^2 + (e_psi / 0.1 rad)^2))`` — 1 on the centreline,
 0.1 at 0.5 m or 0.1 rad (the LQR's Bryson scales); a Gaussian ``rewards.tolerance`` in closed form.
 
-Termination: discount 0 when the car leaves its lane, i.e. when its body crosses a lane line:
-``|e_y| > lane_width / 2 - car half width`` (half width = the widest car geom's lateral extent,
-0.85 m for the shipped car: 0.9 m on a 3.5 m lane); discount 0 when the physics diverges
-(``physics.termination_reason`` says why; observations keep their last finite values); discount 1
-at the end of the road. The time limit is the time the set speed takes to drive the road
+Termination (``physics.termination_reason``, a :class:`neurodob.sim.termination.Termination`; None while
+the episode runs): discount 0 when the car leaves its lane (``left_lane``), i.e. when its body crosses a lane
+line: ``|e_y| > lane_width / 2 - car half width`` (:func:`neurodob.sim.termination.left_lane`, the lean
+runner's rule too; half width = the widest car geom's lateral extent, 0.85 m for the shipped car: 0.9 m on a
+3.5 m lane); discount 0 when the physics diverges (``diverged``; ``physics.termination_detail`` says how;
+observations keep their last finite values); discount 1 at the end of the road (``end_of_road``). The time limit is the time the set speed takes to drive the road
 (:meth:`neurodob.vehicle.plant.Plant.road_time_s`: the road's length over the set speed at constant speed).
 
 Copying: ``physics.copy()`` (as tree search or MPC over the environment needs) copies the whole state,
@@ -122,6 +123,7 @@ from dm_env import specs
 from neurodob import signals as S
 from neurodob.controllers.speed import ACCEL_RANGE_MPS2
 from neurodob.errors import InputError, show_value
+from neurodob.sim.termination import Termination, car_half_width_m, lane_limit_m, left_lane
 from neurodob.vehicle.plant import PREVIEW_TIME_S, Plant, PlantDivergence
 from neurodob.vehicle.plant_config import KMH, PlantConfig, load_plant
 from neurodob.road.geometry import Road, RoadGeneratorParams, generate_road, load_road
@@ -330,7 +332,8 @@ class Physics(mujoco.Physics):
         self._steer_cmd = 0.0
         self._accel_cmd = None
         self._preview_m = _DEFAULT_PREVIEW_S * plant.cfg.speed.speed_mps
-        self.termination_reason: str | None = None
+        self.termination_reason: Termination | None = None   # why the episode ended (None: it runs)
+        self.termination_detail: str | None = None           # with DIVERGED: how, in one line
 
     def copy(self, share_model: bool = False) -> "Physics":
         """An independent copy in exactly this state, the Plant's state outside ``MjData`` included
@@ -350,6 +353,7 @@ class Physics(mujoco.Physics):
         new._accel_cmd = self._accel_cmd
         new._preview_m = self._preview_m
         new.termination_reason = self.termination_reason
+        new.termination_detail = self.termination_detail
         return new
 
     # -- episode
@@ -369,6 +373,7 @@ class Physics(mujoco.Physics):
         self._steer_cmd = 0.0
         self._accel_cmd = None
         self.termination_reason = None
+        self.termination_detail = None
         self.plant.observation(self._signals, self._preview_m)
         self._vals = self._signals.tolist()
         self._n_steps = 0
@@ -404,7 +409,7 @@ class Physics(mujoco.Physics):
                     else:
                         plant.step(u, acc)
         except PlantDivergence as exc:
-            self.termination_reason = f"diverged: {exc}"
+            self.termination_reason, self.termination_detail = Termination.DIVERGED, str(exc)
             return
         new = self._scratch
         plant.observation(new, self._preview_m)
@@ -413,7 +418,8 @@ class Physics(mujoco.Physics):
         # overflowed or is non-finite asks numpy, so the test is exactly "all finite"
         if not math.isfinite(sum(vals)) and not np.isfinite(new).all():
             # keep the last finite signals; the reason says what happened
-            self.termination_reason = f"diverged: non-finite observation at t = {plant.time_s:.2f} s"
+            self.termination_reason = Termination.DIVERGED
+            self.termination_detail = f"non-finite observation at t = {plant.time_s:.2f} s"
             return
         self._signals, self._scratch = new, self._signals
         self._vals = vals
@@ -493,31 +499,10 @@ class Physics(mujoco.Physics):
         return self.plant.road
 
     def lane_limit_m(self) -> float:
-        """|e_y| beyond which the car's body crosses a lane line [m]."""
+        """|e_y| beyond which the car's body crosses a lane line [m] (:func:`neurodob.sim.termination.lane_limit_m`)."""
         if self._half_width_m is None:   # 0.6 ms (a kinematics pass over the geoms): once per plant, not per episode
             self._half_width_m = car_half_width_m(self.model)
-        return 0.5 * self.plant.road.lane_width_m - self._half_width_m
-
-
-def car_half_width_m(model) -> float:
-    """Half width of the car's visible body [m]: the largest lateral extent of its visual geoms
-    (group 2; the collision spheres are proxies) from the chassis centreline, car straight.
-    0.85 m for the shipped car (the body box)."""
-    import mujoco as mj
-
-    raw = model.ptr if hasattr(model, "ptr") else model
-    d = mj.MjData(raw)
-    mj.mj_kinematics(raw, d)
-    y_c = d.xpos[raw.body("chassis").id, 1]
-    half = 0.0
-    for g in range(raw.ngeom):
-        if raw.geom_bodyid[g] == 0 or raw.geom_group[g] != 2:
-            continue
-        rot = d.geom_xmat[g].reshape(3, 3)
-        centre = d.geom_xpos[g] + rot @ raw.geom_aabb[g, :3]
-        ext = np.abs(rot[1]) @ raw.geom_aabb[g, 3:]
-        half = max(half, abs(centre[1] - y_c) + ext)
-    return float(half)
+        return lane_limit_m(self.plant.road.lane_width_m, self._half_width_m)
 
 
 # ----------------------------------------------------------------------------------------- task
@@ -750,7 +735,7 @@ class LaneKeeping(base.Task):
 
     def get_reward(self, physics: Physics) -> float:
         reason = physics.termination_reason
-        if reason is not None and reason.startswith("diverged"):
+        if reason is Termination.DIVERGED:
             return 0.0
         v = physics._vals
         ey = v[S.E_Y] / _REWARD_E_Y_M          # reward(e_y, e_psi), inline
@@ -766,14 +751,14 @@ class LaneKeeping(base.Task):
             return 0.0
         v = physics._vals
         e_y = v[S.E_Y]
-        if abs(e_y) > self._lane_limit_m:
-            physics.termination_reason = "left_lane"
+        if left_lane(e_y, self._lane_limit_m):   # the precedence of neurodob.sim.termination
+            physics.termination_reason = Termination.LEFT_LANE
             return 0.0
         if self.longitudinal_control and v[S.SPEED] < _MIN_SPEED_MPS:
-            physics.termination_reason = "stopped"
+            physics.termination_reason = Termination.STOPPED
             return 0.0
         if physics.plant.road_done:
-            physics.termination_reason = "end_of_road"
+            physics.termination_reason = Termination.END_OF_ROAD
             return 1.0
         return None
 
