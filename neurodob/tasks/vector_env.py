@@ -57,6 +57,7 @@ import numpy as np
 
 from neurodob import signals as S
 from neurodob.errors import InputError, show_value
+from neurodob.sim.termination import Termination, left_lane
 from neurodob.tasks.lane_keeping import _LN10, _OBS_TAKE, _REWARD_E_PSI_RAD, _REWARD_E_Y_M
 from neurodob.vehicle.plant import PlantDivergence
 
@@ -256,8 +257,8 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
                 discount = 1.0
             elif reason is not None:            # LaneKeeping.get_termination
                 discount = 0.0
-            elif abs(v[EY]) > task._lane_limit_m:
-                physics.termination_reason = "left_lane"
+            elif left_lane(v[EY], task._lane_limit_m):
+                physics.termination_reason = Termination.LEFT_LANE
                 discount = 0.0
             elif physics.plant.road_done:
                 physics.termination_reason = "end_of_road"
