@@ -23,13 +23,16 @@ twice, ``(F(x) - F(M x)) / 2``. The paper's network runs the original kernel unc
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from numba import njit
 
 from neurodob.errors import InputError
+
+if TYPE_CHECKING:   # the schema's name in annotations only: train imports torch
+    from neurodob.learning.train import Checkpoint
 
 __all__ = ["FoldedMLP", "BoundedCompensation"]
 
@@ -141,8 +144,8 @@ class FoldedMLP:
         self.biases = [np.array(b) for b in biases]
 
     @classmethod
-    def from_checkpoint(cls, ckpt: dict) -> "FoldedMLP":
-        """Fold a checkpoint dict (see :mod:`neurodob.learning.train`) into float64 matrices."""
+    def from_checkpoint(cls, ckpt: "Checkpoint") -> "FoldedMLP":
+        """Fold a checkpoint (a :class:`neurodob.learning.train.Checkpoint`) into float64 matrices."""
         from neurodob.learning.train import fold_checkpoint
 
         Ws, bs, linear, offset, mirror = fold_checkpoint(ckpt)

@@ -26,28 +26,20 @@ epsilon1 (Theorem 1's bound |delta_c| <= epsilon1): unless ``epsilon1_rad`` is g
 ``epsilon1_margin`` (1.2) times the largest |delta_c| among all cleaned rows (all files, training and
 validation rows, after outlier removal): the runtime clamp then never cuts what the driver actually did.
 
-Checkpoint: a plain dict of tensors and primitives (loads with ``torch.load(weights_only=True)``)::
-
-    format "neurodob-checkpoint", format_version 2 (1 is read: its curvature features are renamed), state_dict, features [names],
-    hidden_sizes, dropout, linear_skip, mirror_signs [None or one sign per feature],
-    input_mean, input_std [lists, feature order], target_mean,
-    target_std [rad], epsilon1_rad, epsilon1_rule, train_config {TrainConfig as dict}, seed,
-    (with a local loop) local_stability {local_spectral_radius_max, fraction_radius_at_least_1,
-    local_spectral_radius_median, n_states, warning, loop} and stability_states [tensor, raw features],
-    metrics {epochs, best_epoch, best_val_loss, stopped_early, train_loss [..], val_loss [..],
-    lr [..], n_train, n_val, seconds, seconds_per_epoch, preprocess {counts}}, datasets [{path,
-    road, driver, plant, seed, n_rows}], plant (name or None), plant_config (the datasets' common
-    PlantConfig as a dict, or None), package_versions
+Checkpoint: a plain dict of tensors and primitives (loads with ``torch.load(weights_only=True)``), whose
+keys, types and units are :class:`Checkpoint`'s; :func:`load_checkpoint` validates a file against it.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
 import time
+import types
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence, TypedDict, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
@@ -63,8 +55,99 @@ CHECKPOINT_VERSION = 2
 # version 1 named the curvature features "kappa" and "kappa_preview": read and renamed (version: old -> new)
 LEGACY_FEATURES = {1: {"kappa": "curvature", "kappa_preview": "curvature_preview"}}
 
-__all__ = ["TrainConfig", "load_train_config", "train", "split_blocks", "save_checkpoint",
+__all__ = ["TrainConfig", "load_train_config", "train", "split_blocks", "save_checkpoint", "Checkpoint",
            "load_checkpoint", "CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "LEGACY_FEATURES"]
+
+
+class _CheckpointRequired(TypedDict):
+    format: str
+    format_version: int
+    state_dict: dict[str, Any]
+    features: list[str]
+    hidden_sizes: list[int]
+    input_mean: list[float]
+    input_std: list[float]
+    target_mean: float
+    target_std: float
+    epsilon1_rad: float
+
+
+class Checkpoint(_CheckpointRequired, total=False):
+    """A NeuroDOB checkpoint: what :func:`train` returns, :func:`save_checkpoint` writes and
+    :func:`load_checkpoint` reads back and validates (this schema first, then every value's range and the
+    network's shapes). The first ten keys are required; the others are optional (older files lack some).
+
+    Attributes
+    ----------
+    format : str
+        ``"neurodob-checkpoint"`` (:data:`CHECKPOINT_FORMAT`).
+    format_version : int
+        :data:`CHECKPOINT_VERSION` (2); version 1 is read and upgraded (its curvature features renamed,
+        :data:`LEGACY_FEATURES`; then ``upgraded_from_format_version`` is 1).
+    state_dict : dict[str, torch.Tensor]
+        :class:`~neurodob.learning.model.NeuroDOBNet`'s weights and batch-norm buffers, on the standardised
+        inputs and target (shapes :func:`expected_state_shapes`).
+    features : list[str]
+        The network's inputs, names of :mod:`neurodob.learning.features` (each with its own unit).
+    hidden_sizes : list[int]
+        Widths of the hidden layers, each in [1, 4096]; empty only with ``linear_skip``.
+    input_mean, input_std : list[float]
+        Per feature, in ``features`` order and in each feature's unit: the standardisation
+        ``(x - mean) / std`` (std > 1e-12; with ``mirror_signs`` an odd feature has mean 0 and its RMS as std).
+    target_mean, target_std : float
+        [rad]: the standardisation of the target delta_c = delta_d - delta_lqr (|mean| <= 10, 0 < std <= 10).
+    epsilon1_rad : float
+        [rad]: Theorem 1's bound |delta_c| <= epsilon1, the runtime clamp, in [0, 1].
+    dropout : float
+        The dropout rate of training, in [0, 1) (default 0).
+    linear_skip : bool
+        A linear path beside the MLP (default False).
+    mirror_signs : list[float] | None
+        +1 or -1 per feature when the compensation is odd under the left-right mirror, else None.
+    epsilon1_rule : str | None
+        How ``epsilon1_rad`` was chosen (``"configured"`` or the margin rule).
+    train_config : dict | None
+        The :class:`TrainConfig` as a dict.
+    seed : int | None
+        The training seed.
+    metrics : dict | None
+        ``epochs``, ``best_epoch``, ``best_val_loss`` and ``train_loss``/``val_loss`` lists (standardised MSE),
+        ``lr``, ``stopped_early``, ``n_train``/``n_val`` [rows], ``seconds``, ``seconds_per_epoch`` [s],
+        ``preprocess`` (row counts), ``linear_fit``.
+    datasets : list[dict] | None
+        One ``{path, road, driver, plant, seed, n_rows}`` per training file.
+    plant : str | None
+        The plant profile the data were collected on, when the files agree.
+    plant_config : dict | None
+        That plant's :class:`~neurodob.vehicle.plant_config.PlantConfig` as a dict, when the files agree.
+    package_versions : dict[str, str] | None
+        Python and package versions at training time.
+    local_stability : dict | None
+        With a local loop: the local-linear check of the training states (``local_spectral_radius_max``,
+        ``fraction_radius_at_least_1``, ``local_spectral_radius_median``, ``n_states``, ``warning``, ``loop``).
+    stability_states : torch.Tensor | None
+        Those states, (n, len(features)), raw features (each feature's unit).
+    learn : dict
+        Written by closed-loop training (``neurodob learn``) and log import: how the model was chosen.
+    upgraded_from_format_version : int
+        Set on reading a version-1 file.
+    """
+
+    dropout: float
+    linear_skip: bool
+    mirror_signs: list[float] | None
+    epsilon1_rule: str | None
+    train_config: dict[str, Any] | None
+    seed: int | None
+    metrics: dict[str, Any] | None
+    datasets: list[dict[str, Any]] | None
+    plant: str | None
+    plant_config: dict[str, Any] | None
+    package_versions: dict[str, str] | None
+    local_stability: dict[str, Any] | None
+    stability_states: Any   # a torch.Tensor or None: its dtype, layout and shape are checked on their own
+    learn: dict[str, Any]
+    upgraded_from_format_version: int
 
 
 @dataclass(frozen=True)
@@ -263,20 +346,19 @@ def _summary(ds: Dataset) -> dict:
 
 
 def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConfig(), seed: int | None = None,
-          progress: bool = True, callback: Callable[[int, dict], None] | None = None, loop=None) -> dict:
-    """Train a NeuroDOB network on ``datasets``; returns the checkpoint dict (module docstring).
+          progress: bool = True, callback: Callable[[int, dict], None] | None = None, loop=None) -> Checkpoint:
+    """Train a NeuroDOB network on ``datasets``; returns the checkpoint (:class:`Checkpoint`).
 
     ``seed`` overrides ``config.seed``. ``callback(epoch, metrics)`` runs after every epoch (an
     exception it raises, e.g. KeyboardInterrupt, aborts training and propagates). ``loop`` (a
     :class:`neurodob.learning.safeguard.LocalLoop`: the plant, actuator and LQR the model will run
     in) adds the local-linear check of up to ``loop.STABILITY_STATES`` training states to the
     checkpoint (``local_stability``, ``stability_states``); it is required by ``stability_weight > 0``.
+
+    The steps, in order (one function each): :func:`_prepare` (the rows), :func:`split_blocks` (training and
+    validation rows), :func:`_standardise`, :func:`_epsilon1`, :func:`_fit` (the network, seeded), then
+    :func:`_package` (the checkpoint) and the loop's local-stability check.
     """
-    import torch
-    from tqdm.auto import tqdm
-
-    from neurodob.learning.model import NeuroDOBNet
-
     if isinstance(datasets, Dataset):
         datasets = [datasets]
     if config.stability_weight > 0 and loop is None:
@@ -284,13 +366,50 @@ def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConf
                           field="stability_weight")
     seed = config.seed if seed is None else int(seed)
     check_range("seed", seed, 0, 2**63 - 1)
+    pre = _prepare(datasets, config)
+    tr, va = _split(pre, config, datasets)
+    scales = _standardise(pre, tr, config, datasets)
+    eps1, rule = _epsilon1(pre, config)
+    fit = _fit(pre, tr, va, scales, config, seed, loop, progress, callback)
+    ckpt = _package(datasets, config, seed, pre, tr, va, scales, eps1, rule, fit)
+    if loop is not None:
+        loop.attach(ckpt, pre.X[tr])
+    return ckpt
+
+
+def _data_names(datasets) -> str:
+    return ", ".join(str(d.path or "dataset") for d in datasets)
+
+
+def _prepare(datasets, config: TrainConfig):
+    """The cleaned rows of every file (:func:`neurodob.learning.dataset.preprocess`): at least 40."""
     pre = preprocess(datasets, config.features, z_max=config.outlier_z_max, steer_limit_rad=config.steer_limit_rad)
-    names = ", ".join(str(d.path or "dataset") for d in datasets)
     if len(pre.y) < 40:
-        raise InputError(f"{names}: only {len(pre.y)} usable rows after preprocessing; need at least 40")
+        raise InputError(f"{_data_names(datasets)}: only {len(pre.y)} usable rows after preprocessing; need at least 40")
+    return pre
+
+
+def _split(pre, config: TrainConfig, datasets) -> tuple[np.ndarray, np.ndarray]:
+    """Training and validation row indices (:func:`split_blocks`); neither may be (nearly) empty."""
     tr, va = split_blocks(pre.segment_id, config.val_fraction, config.val_blocks, config.val_gap_samples)
     if len(va) == 0 or len(tr) < 2:
-        raise InputError(f"{names}: validation split is empty ({len(tr)} train, {len(va)} validation rows)")
+        raise InputError(f"{_data_names(datasets)}: validation split is empty ({len(tr)} train, {len(va)} validation rows)")
+    return tr, va
+
+
+@dataclass(frozen=True)
+class _Scales:
+    """The standardisation of the inputs (per feature, its unit) and of the target [rad], and the mirror signs."""
+
+    mx: np.ndarray
+    sx: np.ndarray
+    my: float
+    sy: float
+    signs: np.ndarray | None
+
+
+def _standardise(pre, tr: np.ndarray, config: TrainConfig, datasets) -> _Scales:
+    """Mean and std of the training rows; with ``mirror_symmetric`` scale-only for the odd inputs and the target."""
     mx, sx, my, sy = standardisation(pre.X[tr], pre.y[tr])
     signs = mirror_signs(config.features) if config.mirror_symmetric else None
     if signs is not None:  # scale-only standardisation of the mirrored inputs and the target
@@ -302,15 +421,36 @@ def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConf
         ry = float(np.sqrt(np.mean(pre.y[tr] ** 2)))
         sy = ry if ry > 1e-12 else 1.0
     _check_statistics(datasets, config.features, mx, sx, my, sy)
-    if config.epsilon1_rad is not None:
-        eps1, rule = float(config.epsilon1_rad), "configured"
-    else:
-        eps1 = max(config.epsilon1_margin * float(np.max(np.abs(pre.y))), 1e-6)
-        rule = f"{config.epsilon1_margin:g} * max |delta_c| of the cleaned training targets"
-    Xn = ((pre.X - mx) / sx).astype(np.float32)
-    yn = ((pre.y - my) / sy).astype(np.float32)
-    torch_seed, rng = _seeds(seed)
+    return _Scales(mx, sx, my, sy, signs)
 
+
+def _epsilon1(pre, config: TrainConfig) -> tuple[float, str]:
+    """Theorem 1's bound epsilon1 [rad] and the rule that chose it (module docstring)."""
+    if config.epsilon1_rad is not None:
+        return float(config.epsilon1_rad), "configured"
+    eps1 = max(config.epsilon1_margin * float(np.max(np.abs(pre.y))), 1e-6)
+    return eps1, f"{config.epsilon1_margin:g} * max |delta_c| of the cleaned training targets"
+
+
+@dataclass
+class _Fit:
+    """What :func:`_fit` found: the best weights and the history of every epoch (losses: standardised MSE)."""
+
+    best_state: dict
+    best_val_loss: float
+    best_epoch: int
+    train_loss: list
+    val_loss: list
+    lr: list
+    stopped_early: bool
+    seconds: float
+    linear_fit: dict | None
+
+
+@contextlib.contextmanager
+def _deterministic_torch(torch, torch_seed: int):
+    """One thread, deterministic algorithms and torch's RNG seeded inside ``fork_rng``; the caller's thread
+    count, flag and RNG state are restored afterwards."""
     prev_threads = torch.get_num_threads()
     prev_det = torch.are_deterministic_algorithms_enabled()
     try:
@@ -318,103 +458,132 @@ def train(datasets: Sequence[Dataset] | Dataset, config: TrainConfig = TrainConf
         torch.use_deterministic_algorithms(True)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(torch_seed)
-            model = NeuroDOBNet(len(config.features), config.hidden_sizes, config.dropout,
-                                linear_skip=config.linear_skip, mirror_signs=signs)
-            Xtr, ytr = torch.from_numpy(Xn[tr]), torch.from_numpy(yn[tr])
-            linear_fit = None
-            penalty = _StabilityPenalty(loop, config.features, sx, sy, config) if config.stability_weight > 0 else None
-            if config.linear_skip:
-                linear_fit = _fit_linear(model, (pre.X[tr] - mx) / sx, (pre.y[tr] - my) / sy, signs,
-                                         freeze=penalty is None)
-            trains = bool(config.hidden_sizes) or penalty is not None  # the closed-form linear model alone needs no epochs
-            Xva, yva = torch.from_numpy(Xn[va]), torch.from_numpy(yn[va])
-            opt = _adam(torch, model, config) if trains else None
-            sched = (torch.optim.lr_scheduler.ReduceLROnPlateau(opt, mode="min", factor=config.lr_factor,
-                                                                patience=config.lr_patience) if opt else None)
-            best = math.inf
-            best_epoch = -1
-            best_state = copy.deepcopy(model.state_dict())
-            since = 0
-            hist_tr, hist_va, hist_lr = [], [], []
-            stopped_early = False
-            t0 = time.perf_counter()
-            n_epochs = config.max_epochs if trains else 0
-            bar = tqdm(range(n_epochs), desc="train", unit="epoch", disable=None if progress else True, leave=False)
-            for epoch in bar:
-                model.train()
-                perm = torch.from_numpy(rng.permutation(len(tr)))
-                tl = _run_epoch(model, opt, Xtr, ytr, perm, config.batch_size, penalty)
-                model.eval()
-                with torch.no_grad():
-                    vl = float(torch.nn.functional.mse_loss(model(Xva), yva))
-                lr_now = opt.param_groups[0]["lr"]
-                sched.step(vl)
-                hist_tr.append(tl)
-                hist_va.append(vl)
-                hist_lr.append(lr_now)
-                if vl < best - config.early_stop_min_delta:
-                    best, best_epoch, since = vl, epoch, 0
-                    best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-                else:
-                    since += 1
-                bar.set_postfix(train=f"{tl:.4g}", val=f"{vl:.4g}", best=f"{best:.4g}", lr=f"{lr_now:.2g}")
-                if callback is not None:
-                    callback(epoch, {"train_loss": tl, "val_loss": vl, "lr": lr_now, "best_val_loss": best})
-                if since >= config.early_stop_patience:
-                    stopped_early = True
-                    break
-            bar.close()
-            if not trains:  # the closed-form linear model: its validation loss, once
-                model.eval()
-                with torch.no_grad():
-                    best = float(torch.nn.functional.mse_loss(model(Xva), yva))
-                best_epoch, best_state = 0, {k: v.detach().clone() for k, v in model.state_dict().items()}
-            seconds = time.perf_counter() - t0
+            yield
     finally:
         torch.set_num_threads(prev_threads)
         if torch.are_deterministic_algorithms_enabled() != prev_det:  # not set when Ctrl-C came during its lazy import
             torch.use_deterministic_algorithms(prev_det)
-    if not math.isfinite(best) or not all(bool(torch.isfinite(v).all()) for v in best_state.values()
-                                          if v.is_floating_point()):
-        raise InputError(f"training diverged (best validation loss {best!r}, {len(hist_va)} epochs): no checkpoint "
-                         "written; check the data's scale or lower lr")
+
+
+def _fit(pre, tr, va, scales: _Scales, config: TrainConfig, seed: int, loop, progress: bool, callback) -> _Fit:
+    """Build the network (seeded), fit its linear path in closed form (``linear_skip``), then train it with
+    Adam and early stopping (:func:`_epochs`); the best weights by validation loss. Refuses a diverged fit."""
+    import torch
+
+    from neurodob.learning.model import NeuroDOBNet
+
+    mx, sx, my, sy, signs = scales.mx, scales.sx, scales.my, scales.sy, scales.signs
+    Xn = ((pre.X - mx) / sx).astype(np.float32)
+    yn = ((pre.y - my) / sy).astype(np.float32)
+    torch_seed, rng = _seeds(seed)
+    with _deterministic_torch(torch, torch_seed):
+        model = NeuroDOBNet(len(config.features), config.hidden_sizes, config.dropout,
+                            linear_skip=config.linear_skip, mirror_signs=signs)
+        Xtr, ytr = torch.from_numpy(Xn[tr]), torch.from_numpy(yn[tr])
+        linear_fit = None
+        penalty = _StabilityPenalty(loop, config.features, sx, sy, config) if config.stability_weight > 0 else None
+        if config.linear_skip:
+            linear_fit = _fit_linear(model, (pre.X[tr] - mx) / sx, (pre.y[tr] - my) / sy, signs,
+                                     freeze=penalty is None)
+        Xva, yva = torch.from_numpy(Xn[va]), torch.from_numpy(yn[va])
+        fit = _epochs(torch, model, config, rng, Xtr, ytr, Xva, yva, penalty, progress, callback)
+        fit.linear_fit = linear_fit
+    if not math.isfinite(fit.best_val_loss) or not all(bool(torch.isfinite(v).all())
+                                                       for v in fit.best_state.values() if v.is_floating_point()):
+        raise InputError(f"training diverged (best validation loss {fit.best_val_loss!r}, {len(fit.val_loss)} epochs): "
+                         "no checkpoint written; check the data's scale or lower lr")
+    return fit
+
+
+def _epochs(torch, model, config: TrainConfig, rng, Xtr, ytr, Xva, yva, penalty, progress, callback) -> _Fit:
+    """The epoch loop: Adam, ReduceLROnPlateau, early stopping, the best weights restored. Without hidden
+    layers or a penalty (the closed-form linear model alone) no epoch runs: its validation loss, once."""
+    from tqdm.auto import tqdm
+
+    trains = bool(config.hidden_sizes) or penalty is not None
+    opt = _adam(torch, model, config) if trains else None
+    sched = (torch.optim.lr_scheduler.ReduceLROnPlateau(opt, mode="min", factor=config.lr_factor,
+                                                        patience=config.lr_patience) if opt else None)
+    best = math.inf
+    best_epoch = -1
+    best_state = copy.deepcopy(model.state_dict())
+    since = 0
+    hist_tr, hist_va, hist_lr = [], [], []
+    stopped_early = False
+    t0 = time.perf_counter()
+    n_epochs = config.max_epochs if trains else 0
+    bar = tqdm(range(n_epochs), desc="train", unit="epoch", disable=None if progress else True, leave=False)
+    for epoch in bar:
+        model.train()
+        perm = torch.from_numpy(rng.permutation(len(Xtr)))
+        tl = _run_epoch(model, opt, Xtr, ytr, perm, config.batch_size, penalty)
+        model.eval()
+        with torch.no_grad():
+            vl = float(torch.nn.functional.mse_loss(model(Xva), yva))
+        lr_now = opt.param_groups[0]["lr"]
+        sched.step(vl)
+        hist_tr.append(tl)
+        hist_va.append(vl)
+        hist_lr.append(lr_now)
+        if vl < best - config.early_stop_min_delta:
+            best, best_epoch, since = vl, epoch, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            since += 1
+        bar.set_postfix(train=f"{tl:.4g}", val=f"{vl:.4g}", best=f"{best:.4g}", lr=f"{lr_now:.2g}")
+        if callback is not None:
+            callback(epoch, {"train_loss": tl, "val_loss": vl, "lr": lr_now, "best_val_loss": best})
+        if since >= config.early_stop_patience:
+            stopped_early = True
+            break
+    bar.close()
+    if not trains:  # the closed-form linear model: its validation loss, once
+        model.eval()
+        with torch.no_grad():
+            best = float(torch.nn.functional.mse_loss(model(Xva), yva))
+        best_epoch, best_state = 0, {k: v.detach().clone() for k, v in model.state_dict().items()}
+    return _Fit(best_state, best, best_epoch, hist_tr, hist_va, hist_lr, stopped_early, time.perf_counter() - t0, None)
+
+
+def _package(datasets, config: TrainConfig, seed: int, pre, tr, va, scales: _Scales, eps1: float, rule: str,
+             fit: _Fit) -> Checkpoint:
+    """The checkpoint (:class:`Checkpoint`): the network, its standardisation, epsilon1, the training record
+    and the plant the datasets share (name and config, or None where they differ)."""
     plants = {p if isinstance(p, str) else None for p in (d.metadata.get("plant") for d in datasets)}
     plant = plants.pop() if len(plants) == 1 else None
     pcfgs = {json.dumps(d.metadata.get("plant_config"), sort_keys=True) for d in datasets}
     plant_config = json.loads(pcfgs.pop()) if len(pcfgs) == 1 else None
-    ckpt = {
+    signs = scales.signs
+    return {
         "format": CHECKPOINT_FORMAT,
         "format_version": CHECKPOINT_VERSION,
-        "state_dict": best_state,
+        "state_dict": fit.best_state,
         "features": list(config.features),
         "hidden_sizes": list(config.hidden_sizes),
         "dropout": float(config.dropout),
         "linear_skip": bool(config.linear_skip),
         "mirror_signs": None if signs is None else [float(v) for v in signs],
-        "input_mean": [float(v) for v in mx],
-        "input_std": [float(v) for v in sx],
-        "target_mean": float(my),
-        "target_std": float(sy),
+        "input_mean": [float(v) for v in scales.mx],
+        "input_std": [float(v) for v in scales.sx],
+        "target_mean": float(scales.my),
+        "target_std": float(scales.sy),
         "epsilon1_rad": float(eps1),
         "epsilon1_rule": rule,
         "train_config": to_dict(config),
         "seed": seed,
         "metrics": {
-            "epochs": len(hist_va), "best_epoch": best_epoch, "best_val_loss": float(best),
-            "stopped_early": stopped_early, "train_loss": hist_tr, "val_loss": hist_va, "lr": hist_lr,
-            "n_train": int(len(tr)), "n_val": int(len(va)), "seconds": seconds,
-            "seconds_per_epoch": seconds / max(len(hist_va), 1),
+            "epochs": len(fit.val_loss), "best_epoch": fit.best_epoch, "best_val_loss": float(fit.best_val_loss),
+            "stopped_early": fit.stopped_early, "train_loss": fit.train_loss, "val_loss": fit.val_loss, "lr": fit.lr,
+            "n_train": int(len(tr)), "n_val": int(len(va)), "seconds": fit.seconds,
+            "seconds_per_epoch": fit.seconds / max(len(fit.val_loss), 1),
             "preprocess": {k: v for k, v in pre.report.items()},
-            "linear_fit": linear_fit,
+            "linear_fit": fit.linear_fit,
         },
         "datasets": [_summary(d) for d in datasets],
         "plant": plant,
         "plant_config": plant_config if isinstance(plant_config, dict) else None,
         "package_versions": package_versions(),
     }
-    if loop is not None:
-        loop.attach(ckpt, pre.X[tr])
-    return ckpt
 
 
 def _check_statistics(datasets, features, mx, sx, my, sy) -> None:
@@ -429,21 +598,21 @@ def _check_statistics(datasets, features, mx, sx, my, sy) -> None:
                          "too large to standardise; no checkpoint written")
 
 
-_REQUIRED_KEYS = ("state_dict", "features", "hidden_sizes", "input_mean", "input_std", "target_mean",
-                  "target_std", "epsilon1_rad")
+CHECKPOINT_TYPES = get_type_hints(Checkpoint)   # key -> type, the schema load_checkpoint checks
 
 
-def save_checkpoint(checkpoint: dict, path: str | Path) -> Path:
+def save_checkpoint(checkpoint: Checkpoint, path: str | Path) -> Path:
     """``torch.save`` the checkpoint atomically (an interrupted save leaves no file at ``path``)."""
     import torch
 
     return atomic_write(path, lambda fh: torch.save(checkpoint, fh))
 
 
-def load_checkpoint(path: str | Path, features: Sequence[str] | None = None) -> dict:
-    """Load and validate a checkpoint with ``torch.load(weights_only=True)``.
+def load_checkpoint(path: str | Path, features: Sequence[str] | None = None) -> Checkpoint:
+    """Load and validate a checkpoint with ``torch.load(weights_only=True)`` against :class:`Checkpoint`.
 
-    A missing or corrupt file, another format or version, missing keys, wrong types, non-finite
+    A missing, truncated or corrupt file, another format or version, a missing required key, a key of the
+    wrong type (the schema's types, :data:`CHECKPOINT_TYPES`), a number out of its range, non-finite
     normalisation or weights, a state dict that does not fit ``features`` x ``hidden_sizes``, or (when
     ``features`` is given) other input features raise :class:`InputError` with one line.
     """
@@ -465,11 +634,12 @@ def load_checkpoint(path: str | Path, features: Sequence[str] | None = None) -> 
     version = ckpt.get("format_version")
     legacy = isinstance(version, int) and not isinstance(version, bool) and version in LEGACY_FEATURES
     if version != CHECKPOINT_VERSION and not legacy:
-        raise InputError(f"{p}: checkpoint format version {show_value(version)} is not supported; "
+        raise InputError(f"{p}: format_version = {show_value(version)} is not supported; "
                          f"expected {CHECKPOINT_VERSION} (or {', '.join(map(str, LEGACY_FEATURES))}, read and upgraded)")
-    missing = [k for k in _REQUIRED_KEYS if k not in ckpt]
+    missing = [k for k in CHECKPOINT_TYPES if k in Checkpoint.__required_keys__ and k not in ckpt]
     if missing:
-        raise InputError(f"{p}: checkpoint lacks {', '.join(missing)}")
+        raise InputError(f"{p}: checkpoint lacks {', '.join(missing)} (required keys of "
+                         "neurodob.learning.train.Checkpoint)")
     if legacy and isinstance(ckpt["features"], list):
         rename = LEGACY_FEATURES[version]
         ckpt["features"] = [rename.get(f, f) if isinstance(f, str) else f for f in ckpt["features"]]
@@ -687,7 +857,54 @@ def _check_checkpoint(ckpt: dict, torch) -> None:
                              "(raw features of training states)", field="stability_states")
         if not bool(torch.isfinite(states).all()):
             raise InputError("has non-finite values", field="stability_states")
+    _check_schema(ckpt)
     fold_checkpoint(ckpt)
+
+
+def _conforms(v, hint) -> bool:
+    """``v`` is of the schema type ``hint`` (a float may be written as an int; bool is no number)."""
+    origin = get_origin(hint)
+    if hint is Any:
+        return True
+    if hint is type(None):
+        return v is None
+    if origin is Union or origin is types.UnionType:   # Optional[X], X | None
+        return any(_conforms(v, a) for a in get_args(hint))
+    if hint is float:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    if hint is int:
+        return isinstance(v, int) and not isinstance(v, bool)
+    if hint in (str, bool):
+        return isinstance(v, hint)
+    if origin is list:
+        (item,) = get_args(hint)
+        return isinstance(v, (list, tuple)) and all(_conforms(x, item) for x in v)
+    if origin is dict:
+        kt, vt = get_args(hint)
+        return isinstance(v, dict) and all(_conforms(a, kt) and _conforms(b, vt) for a, b in v.items())
+    raise TypeError(f"no check for the schema type {hint!r}")
+
+
+def _type_text(hint) -> str:
+    """The schema type as Python spells it: ``list[float] | None``."""
+    if hint is type(None):
+        return "None"
+    if hint is Any:
+        return "Any"
+    args = get_args(hint)
+    if get_origin(hint) in (Union, types.UnionType):
+        return " | ".join(_type_text(a) for a in args)
+    if args:
+        return f"{get_origin(hint).__name__}[{', '.join(_type_text(a) for a in args)}]"
+    return hint.__name__
+
+
+def _check_schema(ckpt: dict) -> None:
+    """Every key of :class:`Checkpoint` present in ``ckpt`` has the schema's type (keys beyond it are kept)."""
+    for key, hint in CHECKPOINT_TYPES.items():
+        if key in ckpt and not _conforms(ckpt[key], hint):
+            raise InputError(f"is a {type(ckpt[key]).__name__}; the checkpoint schema "
+                             f"(neurodob.learning.train.Checkpoint) wants {_type_text(hint)}", field=key, value=ckpt[key])
 
 
 
