@@ -28,8 +28,20 @@ A lane-lost episode (no frames) is a stretch without camera updates: the filter 
 covariance growing. The covariance is consistent when the process noise covers the plant's departure from the
 nominal model; :func:`neurodob.sensing.metrics.sensing_metrics` measures it (NEES).
 
-Cost: the whole step (prediction, updates, any re-run and the prediction to now) is one compiled call on
-preallocated ring buffers (``neurodob bench``-style figures in ``tests/test_sensing.py``).
+Cost: the whole step (prediction, updates, any re-run and the prediction to now) is one compiled function,
+:func:`filter_advance`, on preallocated buffers (:class:`LaneKalmanFilter` keeps them; the per-step sensor model of
+:class:`~neurodob.sensing.sensors.Sensors` calls the same function inside its own compiled step, so a control step
+through the sensors is one call from Python). :class:`neurodob.sensing.reference.ReferenceKalmanFilter` is the
+same filter in plain numpy, kept as the reference the compiled one is tested against (to 1e-12).
+
+Storage (one run's state, no allocation per step): ``kb`` (float, ``M + 6`` rows of :data:`KB_WIDTH`): rows
+``0 .. M-1`` are the ring of the last ``M`` control steps (the prior ``x`` and ``P`` at that step, the steering
+input, the speed, the gyro sample and the camera frame fused there); row ``M`` the posterior at the fusion time,
+row ``M + 1`` the estimate now, row ``M + 2`` the constants (``Q``, the camera's and the gyro's noise variances),
+rows ``M + 3 ..`` scratch. ``ki`` (int, ``M + 1`` rows): per ring step the tag of its prior, its model row, the tags
+of its gyro sample and camera frame; row ``M`` the fusion time, the first fusion time, the latency switch and the
+gyro delay. ``ftab`` (float, rows of ``[F | G]``, 6 x 7): the model per speed cell, ``cellmap`` (int) a speed cell's
+row of ``ftab`` (-1: not built yet).
 """
 from __future__ import annotations
 
@@ -40,13 +52,12 @@ from numba import njit
 
 from neurodob.vehicle.bicycle import BicycleModel
 
-__all__ = ["LaneKalmanFilter", "N_STATE", "STATE_NAMES", "zoh_matrices"]
+__all__ = ["LaneKalmanFilter", "N_STATE", "STATE_NAMES", "zoh_matrices", "filter_advance", "process_noise"]
 
 STATE_NAMES = ("e_y", "e_y_dot", "e_psi", "e_psi_dot", "curvature", "yaw_rate_bias")
 N_STATE = 6
-_CAM = np.array([0, 2, 4])
-MIN_MODEL_SPEED_MPS = 1.0
-STD_FLOOR = 1e-9   # measurement noise std used for an exact sensor (its unit): keeps the covariance positive definite  # the error model has 1/V terms: below this the model is held at this speed
+MIN_MODEL_SPEED_MPS = 1.0   # the error model has 1/V terms: below this the model is held at this speed [m/s]
+STD_FLOOR = 1e-9   # measurement noise std used for an exact sensor (its unit): keeps the covariance positive definite
 
 
 def zoh_matrices(model: BicycleModel, vx_mps: float, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -70,36 +81,87 @@ def zoh_matrices(model: BicycleModel, vx_mps: float, ts_s: float) -> tuple[np.nd
     return F, G
 
 
+_ZOH_CACHE: dict = {}     # (model, speed [m/s], period [s]) -> (F, G): shared by every filter of the process
+_ZOH_CACHE_MAX = 4096
+
+
+def _zoh_cached(model: BicycleModel, vx_mps: float, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    key = (model, float(vx_mps), float(ts_s))
+    hit = _ZOH_CACHE.get(key)
+    if hit is None:
+        if len(_ZOH_CACHE) >= _ZOH_CACHE_MAX:
+            _ZOH_CACHE.clear()
+        hit = _ZOH_CACHE[key] = zoh_matrices(model, vx_mps, ts_s)
+    return hit[0].copy(), hit[1].copy()
+
+
+def process_noise(kalman, dt_s: float, a_b: float, bias_std_radps: float) -> np.ndarray:
+    """Q (6 x 6) per control period ``dt_s``: continuous white noise on the accelerations integrated over the
+    period (the exact discrete covariance of a double integrator: dt^3/3, dt^2/2, dt), a random walk of the
+    curvature, the Gauss-Markov bias (``a_b = exp(-dt/tau_b)``)."""
+    dt = float(dt_s)
+    Q = np.zeros((N_STATE, N_STATE))
+    for i, q in ((0, kalman.lateral_accel_std_mps2 ** 2), (2, kalman.yaw_accel_std_radps2 ** 2)):
+        Q[i, i] = q * dt ** 3 / 3.0
+        Q[i, i + 1] = Q[i + 1, i] = q * dt ** 2 / 2.0
+        Q[i + 1, i + 1] = q * dt
+    Q[4, 4] = kalman.curvature_rate_std_1pm_per_s ** 2 * dt
+    Q[5, 5] = (1.0 - a_b ** 2) * bias_std_radps ** 2
+    return Q
+
+
+# --- the layout of the buffers (module docstring) -----------------------------------------------------------------
+KB_WIDTH = 48
+_X, _P, _U, _V, _IMU_Z, _CAM_Z = 0, 6, 42, 43, 44, 45          # columns of kb
+_ROW_POST, _ROW_NOW, _ROW_CONST, _ROW_W1, _ROW_W2, _ROW_WT = range(6)   # rows of kb after the ring (+ M)
+KB_EXTRA = 6
+_PTAG, _CELL, _IMU_TAG, _CAM_TAG = range(4)                   # columns of ki
+_F, _F0, _COMP, _DIMU = range(4)                              # ki[M]
+_NONE = -(1 << 62)
+
 
 @njit(cache=True)
-def _predict(x, P, F, G, u, Q, xo, Po):
-    """xo = F x + G u, Po = F P F' + Q (xo, Po may not alias x, P)."""
-    n = x.shape[0]
-    T = np.empty((n, n))
-    for i in range(n):
-        acc = G[i] * u
-        for j in range(n):
-            acc += F[i, j] * x[j]
+def _predict(x, P, FG, u, Q, xo, Po, T):
+    """xo = F x + G u, Po = F P F' + Q with FG = [F | G] (6 x 7); T is scratch (xo, Po, T may not alias x, P).
+
+    F has the structure :meth:`LaneKalmanFilter._cell_of` builds: rows 0-3 act on states 0-4 (the error states
+    and the curvature; the gyro bias does not enter the dynamics), row 4 is the curvature's random walk (e_4'),
+    row 5 the bias's decay (a_b e_5'), and G is zero in rows 4 and 5. The terms with an exact zero are left out:
+    the same sums, in the same order, as the full products."""
+    for i in range(4):
+        acc = FG[i, 6] * u
+        for j in range(5):
+            acc += FG[i, j] * x[j]
         xo[i] = acc
-        for j in range(n):
+        for j in range(6):
             t = 0.0
-            for m in range(n):
-                t += F[i, m] * P[m, j]
+            for m in range(5):
+                t += FG[i, m] * P[m, j]
             T[i, j] = t
-    for i in range(n):
-        for j in range(i, n):
+    xo[4] = x[4]
+    a_b = FG[5, 5]
+    xo[5] = a_b * x[5]
+    for j in range(6):
+        T[4, j] = P[4, j]
+        T[5, j] = a_b * P[5, j]
+    for i in range(6):
+        for j in range(i, 6):
             t = Q[i, j]
-            for m in range(n):
-                t += T[i, m] * F[j, m]
+            if j < 4:
+                for m in range(5):
+                    t += T[i, m] * FG[j, m]
+            elif j == 4:
+                t += T[i, 4]
+            else:
+                t += T[i, 5] * a_b
             Po[i, j] = t
             Po[j, i] = t
 
 
 @njit(cache=True)
-def _update_imu(x, P, v, z, r):
-    """Scalar update with h = [0, 0, 0, 1, v, 1] (gyro: e_psi_dot + V kappa + bias), in place."""
+def _update_imu(x, P, v, z, r, ph):
+    """Scalar update with h = [0, 0, 0, 1, v, 1] (gyro: e_psi_dot + V kappa + bias), in place (ph: scratch)."""
     n = x.shape[0]
-    ph = np.empty(n)
     for i in range(n):
         ph[i] = P[i, 3] + v * P[i, 4] + P[i, 5]
     s = ph[3] + v * ph[4] + ph[5] + r
@@ -114,13 +176,14 @@ def _update_imu(x, P, v, z, r):
 
 
 @njit(cache=True)
-def _update_scalar(x, P, i, z, r):
-    """Update with a measurement of state ``i`` (noise variance r), in place."""
+def _update_scalar(x, P, i, z, r, k):
+    """Update with a measurement of state ``i`` (noise variance r), in place (k: scratch)."""
     n = x.shape[0]
     s = P[i, i] + r
     if s <= 0.0:
         return
-    k = P[:, i] / s
+    for a in range(n):
+        k[a] = P[a, i] / s
     y = z - x[i]
     for a in range(n):
         x[a] += k[a] * y
@@ -139,74 +202,110 @@ def _update_scalar(x, P, i, z, r):
 
 
 @njit(cache=True)
-def _update_camera(x, P, z, R):
-    """Update with the camera's (e_y, e_psi, kappa) = states (0, 2, 4), diagonal noise covariance R (3x3), as three
-    sequential scalar updates (the same result as the joint one for a diagonal R, and positive at any R)."""
-    _update_scalar(x, P, 0, z[0], R[0, 0])
-    _update_scalar(x, P, 2, z[1], R[1, 1])
-    _update_scalar(x, P, 4, z[2], R[2, 2])
-
-
-@njit(cache=True)
-def _fuse(j, M, x, P, imu_tag, imu_z, v, cam_tag, cam_z, R_cam, r_imu):
+def _fuse(j, M, x, P, kb, ki, scratch):
+    """The measurements fused at step ``j``: the camera frame (e_y, e_psi, kappa = states 0, 2, 4, diagonal noise,
+    three sequential scalar updates: the joint update's result for a diagonal R, and positive at any R), then the
+    gyro sample."""
     s = j % M
-    if cam_tag[s] == j:
-        _update_camera(x, P, cam_z[s], R_cam)
-    if imu_tag[s] == j:
-        _update_imu(x, P, v[s], imu_z[s], r_imu)
+    c = kb[M + _ROW_CONST]
+    if ki[s, _CAM_TAG] == j:
+        _update_scalar(x, P, 0, kb[s, _CAM_Z], c[0], scratch)
+        _update_scalar(x, P, 2, kb[s, _CAM_Z + 1], c[1], scratch)
+        _update_scalar(x, P, 4, kb[s, _CAM_Z + 2], c[2], scratch)
+    if ki[s, _IMU_TAG] == j:
+        _update_imu(x, P, kb[s, _V], kb[s, _IMU_Z], c[3], scratch)
 
 
 @njit(cache=True)
-def _step_kernel(k, f_old, f_new, replay, M, px, pP, ptag, u, cell, Ftab, Gtab, Q, imu_tag, imu_z, v, cam_tag,
-                 cam_z, R_cam, r_imu, xf, Pf, x_now, P_now):
-    """One filter step on the ring buffers (see LaneKalmanFilter.step); xf/Pf (posterior at the fusion time)
-    and x_now/P_now (the estimate at step k) are written in place."""
-    n = xf.shape[0]
-    x = np.empty(n)
-    P = np.empty((n, n))
-    j = -(1 << 62)
-    if replay > -(1 << 62):
+def _store_prior(j, M, x, P, kb, ki):
+    s = j % M
+    for a in range(6):
+        kb[s, _X + a] = x[a]
+        for b in range(6):
+            kb[s, _P + 6 * a + b] = P[a, b]
+    ki[s, _PTAG] = j
+
+
+@njit(cache=True)
+def filter_advance(k, u, v, row, has_imu, imu, has_cam, cam_step, z0, z1, z2, kb, ki, ftab):
+    """One filter step (:meth:`LaneKalmanFilter.step`) on the buffers of the module docstring: the steering ``u``
+    [rad] and speed ``v`` [m/s] measured at ``k`` (model row ``row`` of ``ftab``), the gyro sample ``imu`` [rad/s]
+    delivered at ``k`` when ``has_imu``, the camera frame ``(z0, z1, z2)`` captured at ``cam_step`` when
+    ``has_cam``. Afterwards row ``M + 1`` of ``kb`` holds the estimate at ``k``."""
+    M = kb.shape[0] - KB_EXTRA
+    f_old = ki[M, _F]
+    f0 = ki[M, _F0]
+    s = k % M
+    kb[s, _U] = u
+    kb[s, _V] = v
+    ki[s, _CELL] = row
+    f_new = k - ki[M, _DIMU]
+    if has_imu:
+        i = f_new % M
+        ki[i, _IMU_TAG] = f_new
+        kb[i, _IMU_Z] = imu
+    replay = _NONE
+    if has_cam:
+        c = cam_step if ki[M, _COMP] != 0 else f_new
+        if c < f0:
+            c = f0
+        if c < f_new - M + 2:
+            c = f_new - M + 2
+        i = c % M
+        ki[i, _CAM_TAG] = c
+        kb[i, _CAM_Z] = z0
+        kb[i, _CAM_Z + 1] = z1
+        kb[i, _CAM_Z + 2] = z2
+        if c <= f_old:
+            replay = c
+    Q = kb[M + _ROW_CONST, _P:_P + 36].reshape((6, 6))
+    xf = kb[M + _ROW_POST, _X:_X + 6]
+    Pf = kb[M + _ROW_POST, _P:_P + 36].reshape((6, 6))
+    x = kb[M + _ROW_W1, _X:_X + 6]
+    P = kb[M + _ROW_W1, _P:_P + 36].reshape((6, 6))
+    xn = kb[M + _ROW_W2, _X:_X + 6]
+    Pn = kb[M + _ROW_W2, _P:_P + 36].reshape((6, 6))
+    T = kb[M + _ROW_WT, _P:_P + 36].reshape((6, 6))
+    scratch = kb[M + _ROW_WT, _X:_X + 6]
+    j = _NONE
+    if replay > _NONE:
         j = replay
-        x[:] = px[j % M]
-        P[:, :] = pP[j % M]
+        s = j % M
+        for a in range(6):
+            x[a] = kb[s, _X + a]
+            for b in range(6):
+                P[a, b] = kb[s, _P + 6 * a + b]
     elif f_new > f_old:
         s = f_old % M
-        _predict(xf, Pf, Ftab[cell[s]], Gtab[cell[s]], u[s], Q, x, P)
+        _predict(xf, Pf, ftab[ki[s, _CELL]], kb[s, _U], Q, x, P, T)
         j = f_new
-        px[j % M] = x
-        pP[j % M] = P
-        ptag[j % M] = j
-    if j > -(1 << 62):
-        xn = np.empty(n)
-        Pn = np.empty((n, n))
+        _store_prior(j, M, x, P, kb, ki)
+    if j > _NONE:
         while True:
-            _fuse(j, M, x, P, imu_tag, imu_z, v, cam_tag, cam_z, R_cam, r_imu)
+            _fuse(j, M, x, P, kb, ki, scratch)
             if j >= f_new:
                 break
             s = j % M
-            _predict(x, P, Ftab[cell[s]], Gtab[cell[s]], u[s], Q, xn, Pn)
+            _predict(x, P, ftab[ki[s, _CELL]], kb[s, _U], Q, xn, Pn, T)
             x[:] = xn
             P[:, :] = Pn
             j += 1
-            px[j % M] = x
-            pP[j % M] = P
-            ptag[j % M] = j
+            _store_prior(j, M, x, P, kb, ki)
         xf[:] = x
         Pf[:, :] = P
     x[:] = xf
     P[:, :] = Pf
-    xn = np.empty(n)
-    Pn = np.empty((n, n))
     for j in range(f_new, k):       # from the fusion time to now with the logged inputs
         s = j % M
-        _predict(x, P, Ftab[cell[s]], Gtab[cell[s]], u[s], Q, xn, Pn)
+        _predict(x, P, ftab[ki[s, _CELL]], kb[s, _U], Q, xn, Pn, T)
         x[:] = xn
         P[:, :] = Pn
-    x_now[:] = x
-    P_now[:, :] = P
-
-
-_NONE = -(1 << 62)
+    now = kb[M + _ROW_NOW]
+    for a in range(6):
+        now[_X + a] = x[a]
+        for b in range(6):
+            now[_P + 6 * a + b] = P[a, b]
+    ki[M, _F] = f_new
 
 
 class LaneKalmanFilter:
@@ -220,6 +319,9 @@ class LaneKalmanFilter:
     yaw_rate_std_radps, bias_std_radps, bias_time_constant_s : the gyro's white noise, bias std and correlation time.
     camera_delay_steps, imu_delay_steps : latencies in control steps.
     kalman : a :class:`~neurodob.sensing.config.KalmanConfig` (process noise, latency compensation).
+
+    :attr:`x` (6) and :attr:`P` (6 x 6) are the estimate at the last step, views into the filter's buffers
+    (updated in place by every step).
     """
 
     def __init__(self, model: BicycleModel, dt_s: float, camera_std, yaw_rate_std_radps: float,
@@ -234,73 +336,80 @@ class LaneKalmanFilter:
         self.R_r = max(float(yaw_rate_std_radps), STD_FLOOR) ** 2
         self.a_b = math.exp(-self.dt_s / bias_time_constant_s)
         self.bias_std = float(bias_std_radps)
-        dt = self.dt_s
-        # continuous white noise on the accelerations, integrated over the period (the exact discrete covariance
-        # of a double integrator: dt^3/3, dt^2/2, dt), a random walk of the curvature, Gauss-Markov bias
-        Q = np.zeros((N_STATE, N_STATE))
-        for i, q in ((0, kalman.lateral_accel_std_mps2 ** 2), (2, kalman.yaw_accel_std_radps2 ** 2)):
-            Q[i, i] = q * dt ** 3 / 3.0
-            Q[i, i + 1] = Q[i + 1, i] = q * dt ** 2 / 2.0
-            Q[i + 1, i + 1] = q * dt
-        Q[4, 4] = kalman.curvature_rate_std_1pm_per_s ** 2 * dt
-        Q[5, 5] = (1.0 - self.a_b ** 2) * self.bias_std ** 2
-        self.Q = Q
+        self.Q = process_noise(kalman, self.dt_s, self.a_b, self.bias_std)
         self.d_cam = int(camera_delay_steps)
         self.d_imu = int(imu_delay_steps)
         self.M = M = max(self.d_cam, self.d_imu) + 3     # ring length: the oldest step a delayed frame can need
         self._grid = kalman.speed_grid_mps
-        self._cells: dict[int, int] = {}                  # speed cell -> row of Ftab/Gtab
-        self._Ftab = np.zeros((0, N_STATE, N_STATE))
-        self._Gtab = np.zeros((0, N_STATE))
-        self._px = np.zeros((M, N_STATE))
-        self._pP = np.zeros((M, N_STATE, N_STATE))
-        self._ptag = np.full(M, _NONE, np.int64)
-        self._u = np.zeros(M)
-        self._v = np.zeros(M)
-        self._cell = np.zeros(M, np.int64)
-        self._imu_tag = np.full(M, _NONE, np.int64)
-        self._imu_z = np.zeros(M)
-        self._cam_tag = np.full(M, _NONE, np.int64)
-        self._cam_z = np.zeros((M, 3))
-        self._xf = np.zeros(N_STATE)
-        self._Pf = np.eye(N_STATE)
-        self.x = np.zeros(N_STATE)      # estimate at "now" (predicted from the fusion time)
-        self.P = np.eye(N_STATE)
+        self.kb = np.zeros((M + KB_EXTRA, KB_WIDTH))
+        self.ki = np.zeros((M + 1, 4), np.int64)
+        const = self.kb[M + _ROW_CONST]
+        const[_P:_P + 36] = self.Q.ravel()
+        const[0:3] = np.diag(self.R_cam)
+        const[3] = self.R_r
+        self.ki[M, _COMP] = int(self.compensate)
+        self.ki[M, _DIMU] = self.d_imu
+        self.ftab = np.zeros((4, N_STATE, N_STATE + 1))
+        self._n_rows = 0
+        self.cellmap = np.full(0, -1, np.int64)
+        self.x = self.kb[M + _ROW_NOW, _X:_X + 6]       # views: the estimate at "now" (predicted from the fusion time)
+        self.P = self.kb[M + _ROW_NOW, _P:_P + 36].reshape(6, 6)
+        self.P[:, :] = np.eye(N_STATE)
+
+    def cell(self, v: float) -> int:
+        """The speed cell of measured speed ``v`` [m/s] (the model is held at :data:`MIN_MODEL_SPEED_MPS` below it)."""
+        return int(math.floor(max(v, MIN_MODEL_SPEED_MPS) / self._grid + 0.5))
 
     def _cell_of(self, v: float) -> int:
-        cell = int(math.floor(max(v, MIN_MODEL_SPEED_MPS) / self._grid + 0.5))
-        row = self._cells.get(cell)
-        if row is None:
-            F, G = zoh_matrices(self.model, cell * self._grid, self.dt_s)
-            F[5, 5] = self.a_b
-            row = len(self._cells)
-            self._cells[cell] = row
-            self._Ftab = np.concatenate([self._Ftab, F[None]])
-            self._Gtab = np.concatenate([self._Gtab, G[None]])
+        """Row of :attr:`ftab` for speed ``v`` [m/s], built when new (the buffers may be reallocated)."""
+        cell = self.cell(v)
+        if cell < len(self.cellmap):
+            row = int(self.cellmap[cell])
+            if row >= 0:
+                return row
+        else:
+            grown = np.full(max(2 * len(self.cellmap), cell + 16), -1, np.int64)
+            grown[:len(self.cellmap)] = self.cellmap
+            self.cellmap = grown
+        F, G = _zoh_cached(self.model, cell * self._grid, self.dt_s)
+        F[5, 5] = self.a_b
+        if not (np.all(F[:4, 5] == 0.0) and np.array_equal(F[4], np.eye(N_STATE)[4]) and np.all(F[5, :5] == 0.0)
+                and np.all(G[4:] == 0.0)):   # what the compiled prediction leaves out (_predict)
+            raise AssertionError("LaneKalmanFilter: the model's F and G lost their structure")
+        row = self._n_rows
+        if row == len(self.ftab):
+            grown = np.zeros((2 * len(self.ftab), N_STATE, N_STATE + 1))
+            grown[:row] = self.ftab
+            self.ftab = grown
+        self.ftab[row, :, :N_STATE] = F
+        self.ftab[row, :, N_STATE] = G
+        self._n_rows = row + 1
+        self.cellmap[cell] = row
         return row
 
     def matrices(self, v: float) -> tuple[np.ndarray, np.ndarray]:
-        """(F, G) the filter uses at measured speed ``v`` [m/s]."""
+        """(F, G) the filter uses at measured speed ``v`` [m/s] (copies)."""
         row = self._cell_of(v)
-        return self._Ftab[row], self._Gtab[row]
+        return self.ftab[row, :, :N_STATE].copy(), self.ftab[row, :, N_STATE].copy()
 
     def reset(self, x0, P0, u0: float, v0: float) -> None:
         """Start with estimate ``x0`` (covariance ``P0``) at fusion time ``-imu_delay_steps`` (the gyro sample due
         at step 0 was captured then); the steps before the run have input ``u0`` and speed ``v0``."""
-        self._f = -self.d_imu                     # fusion time: the newest step whose gyro sample is in
-        self._f0 = self._f
-        self._ptag[:] = _NONE
-        self._imu_tag[:] = _NONE
-        self._cam_tag[:] = _NONE
-        self._u[:] = u0
-        self._v[:] = v0
-        self._cell[:] = self._cell_of(v0)
-        self._xf[:] = x0
-        self._Pf[:, :] = P0
-        j = self._f % self.M
-        self._px[j], self._pP[j], self._ptag[j] = self._xf, self._Pf, self._f
-        self.x = self._xf.copy()
-        self.P = self._Pf.copy()
+        M, kb, ki = self.M, self.kb, self.ki
+        f = -self.d_imu                     # fusion time: the newest step whose gyro sample is in
+        ki[M, _F] = ki[M, _F0] = f
+        ki[:M, _PTAG] = ki[:M, _IMU_TAG] = ki[:M, _CAM_TAG] = _NONE
+        kb[:M, _U] = u0
+        kb[:M, _V] = v0
+        ki[:M, _CELL] = self._cell_of(v0)
+        post = kb[M + _ROW_POST]
+        post[_X:_X + 6] = x0
+        post[_P:_P + 36] = np.asarray(P0, dtype=float).ravel()
+        j = f % M
+        kb[j, _X:_P + 36] = post[_X:_P + 36]
+        ki[j, _PTAG] = f
+        self.x[:] = post[_X:_X + 6]
+        self.P[:, :] = post[_P:_P + 36].reshape(6, 6)
 
     def step(self, k: int, u: float, v: float, imu, cam) -> None:
         """Advance to control step ``k``.
@@ -310,28 +419,11 @@ class LaneKalmanFilter:
         delivered frame ``(capture step, (e_y, e_psi, kappa))``. Afterwards :attr:`x` and :attr:`P` are the
         estimate at ``k``.
         """
-        M = self.M
-        s = k % M
-        self._u[s] = u
-        self._v[s] = v
-        cell = int(math.floor(max(v, MIN_MODEL_SPEED_MPS) / self._grid + 0.5))
-        row = self._cells.get(cell)
-        self._cell[s] = row if row is not None else self._cell_of(v)
-        f_new = k - self.d_imu
-        if imu is not None:
-            i = f_new % M
-            self._imu_tag[i] = f_new
-            self._imu_z[i] = imu
-        replay = _NONE
-        if cam is not None:
-            c = cam[0] if self.compensate else f_new
-            c = max(c, self._f0, f_new - M + 2)
-            i = c % M
-            self._cam_tag[i] = c
-            self._cam_z[i] = cam[1]
-            if c <= self._f:
-                replay = c
-        _step_kernel(k, self._f, f_new, replay, M, self._px, self._pP, self._ptag, self._u, self._cell, self._Ftab,
-                     self._Gtab, self.Q, self._imu_tag, self._imu_z, self._v, self._cam_tag, self._cam_z, self.R_cam,
-                     self.R_r, self._xf, self._Pf, self.x, self.P)
-        self._f = f_new
+        row = self._cell_of(v)
+        if cam is None:
+            filter_advance(k, u, v, row, imu is not None, 0.0 if imu is None else imu, False, 0, 0.0, 0.0, 0.0,
+                           self.kb, self.ki, self.ftab)
+        else:
+            z = cam[1]
+            filter_advance(k, u, v, row, imu is not None, 0.0 if imu is None else imu, True, int(cam[0]),
+                           float(z[0]), float(z[1]), float(z[2]), self.kb, self.ki, self.ftab)

@@ -43,37 +43,216 @@ prediction (see :mod:`neurodob.sensing`).
 
 ``ideal`` (every sensor exact, immediate, at every step, no estimator: :attr:`SensorConfig.is_ideal`) copies the
 true vector: bit-identical to a run without sensors.
+
+**Cost**: a control step through the sensors is one compiled call (:func:`_sensors_step`: the biases, the
+captures, the delay lines, the hold, the Kalman filter's step, the output vector and the log), on state kept in
+preallocated arrays (layout below). Python keeps what is rare: the lane-lost episodes (drawn from their own
+generator when one ends), the camera's curvature at the range when the preview reaches past it (the road's
+``curvature_ahead``, called at each capture), refilling the noise block and building the filter's model for a new
+speed cell. The noise is the same as drawn by the pure-Python model
+(:class:`neurodob.sensing.reference.ReferenceSensors`, the reference the compiled step is tested against): per
+step one row of 9 standard normals from the run's generator, in the same order (blocks of :data:`_BLOCK` rows),
+so a seed gives the same numbers as before the step was compiled.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
+from numba import njit
 
 from neurodob import signals as S
 from neurodob.seeding import seed_sequence
 from neurodob.sensing.config import SensorConfig, steps_of
-from neurodob.sensing.kalman import N_STATE, LaneKalmanFilter
+from neurodob.sensing.kalman import (_ROW_NOW, _X, KB_EXTRA, MIN_MODEL_SPEED_MPS, N_STATE, LaneKalmanFilter,
+                                     filter_advance)
 from neurodob.vehicle.bicycle import BicycleModel
 
 __all__ = ["Sensors", "SensingLog"]
 
-_BLOCK = 4096           # rows of standard normals drawn at once
+_BLOCK = 256            # rows of standard normals drawn at once (any size gives the same stream)
 (_N_EY, _N_EPSI, _N_K, _N_KP, _N_BEY, _N_BEPSI, _N_R, _N_BR, _N_V) = range(9)
+
+# --- fs: the float state of Sensors (scalars, then the noise block, then the delay lines' values) ----------------
+(_F_DT, _F_CAM_INC, _F_IMU_INC, _F_CAM_PHASE, _F_IMU_PHASE, _F_STD_EY, _F_STD_EPSI, _F_STD_K, _F_BSTD_EY,
+ _F_BSTD_EPSI, _F_A_CAM, _F_W_CAM, _F_STD_R, _F_BSTD_R, _F_A_IMU, _F_W_IMU, _F_STD_V, _F_RES, _F_GRID,
+ _F_BEY, _F_BEPSI, _F_BR, _F_DROP_START, _F_DROP_END, _F_KP_RANGE, _F_HELD_EY, _F_HELD_EPSI, _F_HELD_K, _F_HELD_KP,
+ _F_PREV_EY, _F_HELD_R, _F_FRAME_AGE) = range(32)
+_F_N = 32
+_CQ_W = 4               # a camera frame in the delay line: e_y, e_psi, kappa, kappa_preview
+# --- ist: the int state (scalars, then the delay lines' steps) ----------------------------------------------------
+(_I_K, _I_CAM_DELAY, _I_IMU_DELAY, _I_HELD_STEP, _I_PREV_STEP, _I_PREV_VALID, _I_LOST, _I_CQ_HEAD, _I_CQ_N,
+ _I_IQ_HEAD, _I_IQ_N, _I_KALMAN, _I_KP_PY, _I_BLOCK, _I_QC, _I_QI, _I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ) = range(20)
+_I_N = 20
+_CQ_IW = 3              # deliver step, capture step, valid (0: captured inside a lane-lost episode)
+# --- the log: one float row per step (and the lane-lost flag apart) -----------------------------------------------
+_L_MEAS, _L_SEEN, _L_EST, _L_COV, _L_TRUTH = 0, 1, 2, 8, 44
+_L_WIDTH_KALMAN, _L_WIDTH = 50, 2
+_NEED_NOISE, _NEED_CELL = 1, 2
+
+
+@njit(cache=True)
+def _sensors_step(obs, out, fs, ist, logf, logb, kb, ki, ftab, cellmap):
+    """One control step of :class:`Sensors` (not ideal): ``obs`` (true signals) in, ``out`` written. Returns 0,
+    :data:`_NEED_NOISE` (the step used the block's last noise row: refill it before the next step) or
+    :data:`_NEED_CELL` (the measured speed's model is not built: nothing was changed, build it and call again)."""
+    k = ist[_I_K]
+    B = ist[_I_BLOCK]
+    r0 = _F_N + (k % B) * 9
+    kalman = ist[_I_KALMAN] != 0
+    v = obs[S.SPEED] + fs[_F_STD_V] * fs[r0 + _N_V]
+    row = 0
+    if kalman:
+        vv = v
+        if MIN_MODEL_SPEED_MPS > vv:
+            vv = MIN_MODEL_SPEED_MPS
+        q = np.floor(vv / fs[_F_GRID] + 0.5)
+        if not (q >= 0.0 and q < cellmap.shape[0]):
+            return _NEED_CELL
+        row = cellmap[int(q)]
+        if row < 0:
+            return _NEED_CELL
+    ist[_I_K] = k + 1
+    dt = fs[_F_DT]
+    t = k * dt
+    # slowly varying biases (Gauss-Markov)
+    if fs[_F_BSTD_EY] > 0.0:
+        fs[_F_BEY] = fs[_F_A_CAM] * fs[_F_BEY] + fs[_F_W_CAM] * fs[_F_BSTD_EY] * fs[r0 + _N_BEY]
+    if fs[_F_BSTD_EPSI] > 0.0:
+        fs[_F_BEPSI] = fs[_F_A_CAM] * fs[_F_BEPSI] + fs[_F_W_CAM] * fs[_F_BSTD_EPSI] * fs[r0 + _N_BEPSI]
+    if fs[_F_BSTD_R] > 0.0:
+        fs[_F_BR] = fs[_F_A_IMU] * fs[_F_BR] + fs[_F_W_IMU] * fs[_F_BSTD_R] * fs[r0 + _N_BR]
+    # camera: capture, deliver, hold
+    fcq, icq, qc = ist[_I_F_CQ], ist[_I_I_CQ], ist[_I_QC]
+    ph = fs[_F_CAM_PHASE] + fs[_F_CAM_INC]
+    if ph >= 1.0 - 1e-9:
+        ph -= 1.0
+        slot = (ist[_I_CQ_HEAD] + ist[_I_CQ_N]) % qc
+        ist[_I_CQ_N] += 1
+        ist[icq + _CQ_IW * slot] = k + ist[_I_CAM_DELAY]
+        ist[icq + _CQ_IW * slot + 1] = k
+        if fs[_F_DROP_START] <= t < fs[_F_DROP_END]:
+            ist[icq + _CQ_IW * slot + 2] = 0
+        else:
+            ist[icq + _CQ_IW * slot + 2] = 1
+            kp = fs[_F_KP_RANGE] if ist[_I_KP_PY] != 0 else obs[S.CURVATURE_PREVIEW]
+            b = fcq + _CQ_W * slot
+            fs[b] = obs[S.E_Y] + fs[_F_STD_EY] * fs[r0 + _N_EY] + fs[_F_BEY]
+            fs[b + 1] = obs[S.E_PSI] + fs[_F_STD_EPSI] * fs[r0 + _N_EPSI] + fs[_F_BEPSI]
+            fs[b + 2] = obs[S.CURVATURE] + fs[_F_STD_K] * fs[r0 + _N_K]
+            fs[b + 3] = kp + fs[_F_STD_K] * fs[r0 + _N_KP]
+    fs[_F_CAM_PHASE] = ph
+    new_frame = False
+    new_step = 0
+    while ist[_I_CQ_N] > 0:
+        slot = ist[_I_CQ_HEAD]
+        if ist[icq + _CQ_IW * slot] > k:
+            break
+        ist[_I_CQ_HEAD] = (slot + 1) % qc
+        ist[_I_CQ_N] -= 1
+        if ist[icq + _CQ_IW * slot + 2] == 0:
+            ist[_I_LOST] = 1
+        else:
+            ist[_I_LOST] = 0
+            ist[_I_PREV_STEP] = ist[_I_HELD_STEP]
+            fs[_F_PREV_EY] = fs[_F_HELD_EY]
+            ist[_I_PREV_VALID] = 1
+            b = fcq + _CQ_W * slot
+            fs[_F_HELD_EY] = fs[b]
+            fs[_F_HELD_EPSI] = fs[b + 1]
+            fs[_F_HELD_K] = fs[b + 2]
+            fs[_F_HELD_KP] = fs[b + 3]
+            new_step = ist[icq + _CQ_IW * slot + 1]
+            ist[_I_HELD_STEP] = new_step
+            new_frame = True
+    fs[_F_FRAME_AGE] = (k - ist[_I_HELD_STEP]) * dt
+    # IMU
+    fiq, iiq, qi = ist[_I_F_IQ], ist[_I_I_IQ], ist[_I_QI]
+    ph = fs[_F_IMU_PHASE] + fs[_F_IMU_INC]
+    if ph >= 1.0 - 1e-9:
+        ph -= 1.0
+        slot = (ist[_I_IQ_HEAD] + ist[_I_IQ_N]) % qi
+        ist[_I_IQ_N] += 1
+        ist[iiq + slot] = k + ist[_I_IMU_DELAY]
+        fs[fiq + slot] = obs[S.YAW_RATE] + fs[_F_STD_R] * fs[r0 + _N_R] + fs[_F_BR]
+    fs[_F_IMU_PHASE] = ph
+    imu_new = False
+    imu = 0.0
+    while ist[_I_IQ_N] > 0:
+        slot = ist[_I_IQ_HEAD]
+        if ist[iiq + slot] > k:
+            break
+        ist[_I_IQ_HEAD] = (slot + 1) % qi
+        ist[_I_IQ_N] -= 1
+        imu = fs[fiq + slot]
+        fs[_F_HELD_R] = imu
+        imu_new = True
+    res = fs[_F_RES]
+    delta = obs[S.STEER_APPLIED]
+    if res != 0.0:
+        delta = res * np.floor(delta / res + 0.5)
+    ey = fs[_F_HELD_EY]
+    kap = fs[_F_HELD_K]
+    for i in range(out.shape[0]):
+        out[i] = obs[i]
+    if kalman:
+        filter_advance(k, delta, v, row, imu_new, imu, new_frame, new_step, fs[_F_HELD_EY], fs[_F_HELD_EPSI],
+                       fs[_F_HELD_K], kb, ki, ftab)
+        now = kb[kb.shape[0] - KB_EXTRA + _ROW_NOW]
+        out[S.E_Y] = now[_X]
+        out[S.E_Y_DOT] = now[_X + 1]
+        out[S.E_PSI] = now[_X + 2]
+        out[S.E_PSI_DOT] = now[_X + 3]
+        out[S.CURVATURE] = now[_X + 4]
+        out[S.YAW_RATE] = now[_X + 3] + v * now[_X + 4]
+    else:
+        held_step = ist[_I_HELD_STEP]
+        prev_step = ist[_I_PREV_STEP]
+        if ist[_I_PREV_VALID] != 0 and held_step > prev_step:
+            e_y_dot = (ey - fs[_F_PREV_EY]) / ((held_step - prev_step) * dt)
+        else:
+            e_y_dot = 0.0
+        out[S.E_Y] = ey
+        out[S.E_Y_DOT] = e_y_dot
+        out[S.E_PSI] = fs[_F_HELD_EPSI]
+        out[S.E_PSI_DOT] = fs[_F_HELD_R] - v * kap
+        out[S.CURVATURE] = kap
+        out[S.YAW_RATE] = fs[_F_HELD_R]
+    out[S.CURVATURE_PREVIEW] = fs[_F_HELD_KP]
+    out[S.SPEED] = v
+    out[S.STEER_APPLIED] = delta
+    if k < logb.shape[0]:
+        lg = logf[k]
+        lg[_L_MEAS] = ey
+        lg[_L_SEEN] = out[S.E_Y]
+        logb[k] = ist[_I_LOST] != 0
+        if kalman:
+            now = kb[kb.shape[0] - KB_EXTRA + _ROW_NOW]
+            for i in range(36 + 6):
+                lg[_L_EST + i] = now[_X + i]
+            lg[_L_TRUTH] = obs[S.E_Y]
+            lg[_L_TRUTH + 1] = obs[S.E_Y_DOT]
+            lg[_L_TRUTH + 2] = obs[S.E_PSI]
+            lg[_L_TRUTH + 3] = obs[S.E_PSI_DOT]
+            lg[_L_TRUTH + 4] = obs[S.CURVATURE]
+            lg[_L_TRUTH + 5] = fs[_F_BR]
+    return _NEED_NOISE if k % B == B - 1 else 0
 
 
 class SensingLog:
     """Per-step record of one run (arrays of length ``steps``): what the camera delivered, what the controller
-    read, the lane-lost flag, and, with the Kalman filter, its estimate, covariance and the truth of its states."""
+    read, the lane-lost flag, and, with the Kalman filter, its estimate, covariance and the truth of its states.
+    The float records are views into one (``steps``, 50) array the compiled step writes (:attr:`table`)."""
 
     def __init__(self, n: int, kalman: bool):
-        self.e_y_measured_m = np.zeros(n)    # the held camera e_y
-        self.e_y_seen_m = np.zeros(n)        # the e_y the controller read (estimate or held measurement)
+        self.table = np.zeros((n, _L_WIDTH_KALMAN if kalman else _L_WIDTH))
+        self.e_y_measured_m = self.table[:, _L_MEAS]   # the held camera e_y
+        self.e_y_seen_m = self.table[:, _L_SEEN]       # the e_y the controller read (estimate or held measurement)
         self.lane_lost = np.zeros(n, bool)
-        self.estimate = np.zeros((n, N_STATE)) if kalman else None
-        self.covariance = np.zeros((n, N_STATE, N_STATE)) if kalman else None
-        self.truth = np.zeros((n, N_STATE)) if kalman else None
+        self.estimate = self.table[:, _L_EST:_L_EST + N_STATE] if kalman else None
+        self.covariance = (self.table[:, _L_COV:_L_COV + N_STATE * N_STATE].reshape(n, N_STATE, N_STATE)
+                           if kalman else None)
+        self.truth = self.table[:, _L_TRUTH:_L_TRUTH + N_STATE] if kalman else None
 
     def arrays(self, k: int) -> dict:
         """The first ``k`` rows as a dict of arrays (names as the attributes)."""
@@ -82,6 +261,9 @@ class SensingLog:
         if self.estimate is not None:
             out.update(estimate=self.estimate[:k], covariance=self.covariance[:k], truth=self.truth[:k])
         return out
+
+
+_NO_LOG = SensingLog(0, True)
 
 
 class Sensors:
@@ -110,16 +292,61 @@ class Sensors:
         rng = c.range_m
         self._preview_beyond_range = rng is not None and self.preview_m > rng
         self.out = np.zeros(S.N_OBS)
-        self.lane_lost = False
-        self.frame_age_s = 0.0
         self.log: SensingLog | None = None
         self.filter = None
+        self.k = 0
+        self._drop_start = self._drop_end = math.inf
+        self.dropouts: list[tuple[float, float]] = []
         if self.kalman:
             self.filter = LaneKalmanFilter(
                 model, dt_s, (math.hypot(c.e_y_noise_std_m, c.e_y_bias_std_m),
                               math.hypot(c.e_psi_noise_std_rad, c.e_psi_bias_std_rad), c.curvature_noise_std_1pm),
                 i.yaw_rate_noise_std_radps, i.yaw_rate_bias_radps, i.bias_time_constant_s, self.cam_delay,
                 self.imu_delay, cfg.kalman)
+        # the compiled step's state (layout: the _F_* and _I_* offsets above)
+        qc, qi = self.cam_delay + 2, self.imu_delay + 2     # delay lines: at most delay + 1 entries in flight
+        f_cq = _F_N + 9 * _BLOCK
+        f_iq = f_cq + _CQ_W * qc
+        self._fs = fs = np.zeros(f_iq + qi)
+        self._ist = ist = np.zeros(_I_N + _CQ_IW * qc + qi, np.int64)
+        self._noise = fs[_F_N:f_cq].reshape(_BLOCK, 9)
+        self._cq = fs[f_cq:f_iq].reshape(qc, _CQ_W)
+        self._iq = fs[f_iq:]
+        ist[[_I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ, _I_QC, _I_QI, _I_BLOCK]] = (f_cq, f_iq, _I_N, _I_N + _CQ_IW * qc,
+                                                                                qc, qi, _BLOCK)
+        ist[_I_CAM_DELAY], ist[_I_IMU_DELAY], ist[_I_KALMAN] = self.cam_delay, self.imu_delay, int(self.kalman)
+        fs[[_F_DT, _F_CAM_INC, _F_IMU_INC, _F_STD_EY, _F_STD_EPSI, _F_STD_K, _F_BSTD_EY, _F_BSTD_EPSI, _F_STD_R,
+            _F_BSTD_R, _F_STD_V, _F_RES, _F_GRID]] = (
+            self.dt_s, self._cam_inc, self._imu_inc, c.e_y_noise_std_m, c.e_psi_noise_std_rad,
+            c.curvature_noise_std_1pm, c.e_y_bias_std_m, c.e_psi_bias_std_rad, i.yaw_rate_noise_std_radps,
+            i.yaw_rate_bias_radps, cfg.speed.noise_std_mps, cfg.steering.resolution_rad, cfg.kalman.speed_grid_mps)
+        self._args = ()
+
+    # ----------------------------------------------------------------------------------------------------------
+    @property
+    def lane_lost(self) -> bool:
+        """True while the newest delivered camera frame is empty (a lane-lost episode)."""
+        return bool(self._ist[_I_LOST])
+
+    @property
+    def frame_age_s(self) -> float:
+        """Time since the capture of the held camera frame [s]."""
+        return float(self._fs[_F_FRAME_AGE])
+
+    @property
+    def cam_bias_e_y_m(self) -> float:
+        """The camera's e_y bias now [m]."""
+        return float(self._fs[_F_BEY])
+
+    @property
+    def cam_bias_e_psi_rad(self) -> float:
+        """The camera's e_psi bias now [rad]."""
+        return float(self._fs[_F_BEPSI])
+
+    @property
+    def imu_bias_radps(self) -> float:
+        """The gyro's bias now [rad/s]."""
+        return float(self._fs[_F_BR])
 
     # ----------------------------------------------------------------------------------------------------------
     def reset(self, seed, obs0: np.ndarray, curvature_ahead=None, log_steps: int = 0) -> None:
@@ -133,69 +360,97 @@ class Sensors:
         s_noise, s_drop, s_bias, s_pre = ss.spawn(4)
         self._rng = np.random.default_rng(s_noise)
         self._drop_rng = np.random.default_rng(s_drop)
-        self._rows = self._rng.standard_normal((_BLOCK, 9)).tolist()
-        self._row = 0
+        self._rng.standard_normal(out=self._noise)
         self._curvature_ahead = curvature_ahead
         self.log = SensingLog(log_steps, self.kalman) if log_steps > 0 else None
         self.k = 0
         o = obs0.tolist()
         self.out[:] = obs0
-        self.lane_lost = False
-        self.frame_age_s = 0.0
+        fs, ist = self._fs, self._ist
+        ist[_I_K] = 0
+        ist[_I_LOST] = 0
+        fs[_F_FRAME_AGE] = 0.0
         if self.ideal:
             return
         c, i = self.cfg.camera, self.cfg.imu
         b = np.random.default_rng(s_bias).standard_normal(3).tolist()
-        self.cam_bias_e_y_m = c.e_y_bias_std_m * b[0]
-        self.cam_bias_e_psi_rad = c.e_psi_bias_std_rad * b[1]
-        self.imu_bias_radps = i.yaw_rate_bias_radps * b[2]
-        self._a_cam = math.exp(-self.dt_s / c.bias_time_constant_s)
-        self._a_imu = math.exp(-self.dt_s / i.bias_time_constant_s)
-        self._w_cam = math.sqrt(1.0 - self._a_cam ** 2)
-        self._w_imu = math.sqrt(1.0 - self._a_imu ** 2)
+        a_cam = math.exp(-self.dt_s / c.bias_time_constant_s)
+        a_imu = math.exp(-self.dt_s / i.bias_time_constant_s)
+        fs[[_F_BEY, _F_BEPSI, _F_BR, _F_A_CAM, _F_A_IMU, _F_W_CAM, _F_W_IMU]] = (
+            c.e_y_bias_std_m * b[0], c.e_psi_bias_std_rad * b[1], i.yaw_rate_bias_radps * b[2], a_cam, a_imu,
+            math.sqrt(1.0 - a_cam ** 2), math.sqrt(1.0 - a_imu ** 2))
         # dropouts: alternating gaps (exponential, mean 1/rate) and episodes (exponential, mean duration)
-        self.dropouts: list[tuple[float, float]] = []     # (start [s], duration [s]) of every episode begun
+        self.dropouts = []     # (start [s], duration [s]) of every episode begun
         self._drop_start = self._drop_end = math.inf
         if c.dropout_rate_per_s > 0.0:
             self._drop_start = self._drop_rng.exponential(1.0 / c.dropout_rate_per_s)
             self._drop_end = self._drop_start + self._drop_rng.exponential(c.dropout_mean_duration_s)
             self.dropouts.append((self._drop_start, self._drop_end - self._drop_start))
-        # delay lines: (deliver step, capture step, values) in capture order; the held values
+        fs[_F_DROP_START], fs[_F_DROP_END] = self._drop_start, self._drop_end
+        # the curvature at the range, asked of the road at each capture (Python: the road's own function)
+        self._kp_py = self._preview_beyond_range and curvature_ahead is not None
+        ist[_I_KP_PY] = int(self._kp_py)
+        # delay lines (deliver step, capture step, values) in capture order; the held values
         p_cam = 1.0 / self._cam_inc
-        self._cam_q = deque()
-        self._imu_q = deque()
         self._cam_phase = 1.0 - self._cam_inc   # a frame is captured at step 0, then every 1/rate
-        self._imu_phase = 1.0 - self._imu_inc
+        fs[_F_CAM_PHASE] = self._cam_phase
+        fs[_F_IMU_PHASE] = 1.0 - self._imu_inc
         pre = np.random.default_rng(s_pre)   # the noise of the captures before the run
         held = self._capture_frame(o, 0.0, pre.standard_normal(9).tolist())
-        self._held_cam = held
-        self._held_cam_step = -self.cam_delay - int(math.ceil(p_cam))
-        self._prev_cam = None          # (capture step, e_y) of the frame before the held one
+        fs[[_F_HELD_EY, _F_HELD_EPSI, _F_HELD_K, _F_HELD_KP]] = held
+        ist[_I_HELD_STEP] = -self.cam_delay - int(math.ceil(p_cam))
+        ist[_I_PREV_VALID] = 0          # no frame before the held one
+        cam_q = []
         j = 1
         while True:                    # frames captured before the run and delivered in its first steps
             cstep = -int(round(j * p_cam))
             if cstep + self.cam_delay < 0:
                 break
-            self._cam_q.appendleft((cstep + self.cam_delay, cstep, self._capture_frame(o, 0.0, pre.standard_normal(9).tolist())))
+            cam_q.insert(0, (cstep + self.cam_delay, cstep, self._capture_frame(o, 0.0, pre.standard_normal(9).tolist())))
             j += 1
+        ist[_I_CQ_HEAD], ist[_I_CQ_N] = 0, len(cam_q)
+        icq = ist[_I_I_CQ]
+        for n, (deliver, cstep, frame) in enumerate(cam_q):
+            ist[icq + _CQ_IW * n:icq + _CQ_IW * n + 3] = (deliver, cstep, 1 if frame is not None else 0)
+            if frame is not None:
+                self._cq[n] = frame
         p_imu = 1.0 / self._imu_inc
-        self._held_r = o[S.YAW_RATE] + i.yaw_rate_noise_std_radps * pre.standard_normal() + self.imu_bias_radps
+        bias_r = fs[_F_BR]
+        held_r = o[S.YAW_RATE] + i.yaw_rate_noise_std_radps * pre.standard_normal() + bias_r
+        fs[_F_HELD_R] = held_r
+        imu_q = []
         j = 1
         while True:
             cstep = -int(round(j * p_imu))
             if cstep + self.imu_delay < 0:
                 break
-            self._imu_q.appendleft((cstep + self.imu_delay, cstep, o[S.YAW_RATE]
-                                    + i.yaw_rate_noise_std_radps * pre.standard_normal() + self.imu_bias_radps))
+            imu_q.insert(0, (cstep + self.imu_delay, o[S.YAW_RATE] + i.yaw_rate_noise_std_radps * pre.standard_normal()
+                             + bias_r))
             j += 1
+        ist[_I_IQ_HEAD], ist[_I_IQ_N] = 0, len(imu_q)
+        iiq = ist[_I_I_IQ]
+        for n, (deliver, value) in enumerate(imu_q):
+            ist[iiq + n] = deliver
+            self._iq[n] = value
+        f = self.filter
         if self.kalman:
-            cy, cp, ck = (self.filter.R_cam[n, n] for n in range(3))
+            cy, cp, ck = (f.R_cam[n, n] for n in range(3))
             v0 = o[S.SPEED]
             ey, epsi, kap = held[0], held[1], held[2]
-            x0 = [ey, 0.0, epsi, self._held_r - v0 * kap, kap, 0.0]
+            x0 = [ey, 0.0, epsi, held_r - v0 * kap, kap, 0.0]
             P0 = np.diag([cy, self.cfg.kalman.initial_e_y_dot_std_mps ** 2, cp,
-                          self.filter.R_r + v0 * v0 * ck + i.yaw_rate_bias_radps ** 2, ck, i.yaw_rate_bias_radps ** 2])
-            self.filter.reset(x0, P0, self._steer(o[S.STEER_APPLIED]), v0)
+                          f.R_r + v0 * v0 * ck + i.yaw_rate_bias_radps ** 2, ck, i.yaw_rate_bias_radps ** 2])
+            f.reset(x0, P0, self._steer(o[S.STEER_APPLIED]), v0)
+        self._pack_args()
+
+    def _pack_args(self) -> None:
+        log = self.log if self.log is not None else _NO_LOG
+        f = self.filter
+        if f is None:
+            kb, ki, ftab, cellmap = _NO_FILTER
+        else:
+            kb, ki, ftab, cellmap = f.kb, f.ki, f.ftab, f.cellmap
+        self._args = (self.out, self._fs, self._ist, log.table, log.lane_lost, kb, ki, ftab, cellmap)
 
     def _steer(self, delta: float) -> float:
         res = self.cfg.steering.resolution_rad
@@ -203,7 +458,7 @@ class Sensors:
 
     def _capture_frame(self, o: list, t_s: float, row):
         """The camera frame of true signals ``o`` at time ``t_s`` (None inside a lane-lost episode):
-        (e_y, e_psi, kappa, kappa_preview) with noise and bias."""
+        (e_y, e_psi, kappa, kappa_preview) with noise and bias (at reset: the captures before the run)."""
         if self._drop_start <= t_s < self._drop_end:
             return None
         c = self.cfg.camera
@@ -211,8 +466,9 @@ class Sensors:
             kp = self._curvature_ahead(c.range_m)
         else:
             kp = o[S.CURVATURE_PREVIEW]
-        return (o[S.E_Y] + c.e_y_noise_std_m * row[_N_EY] + self.cam_bias_e_y_m,
-                o[S.E_PSI] + c.e_psi_noise_std_rad * row[_N_EPSI] + self.cam_bias_e_psi_rad,
+        fs = self._fs
+        return (o[S.E_Y] + c.e_y_noise_std_m * row[_N_EY] + fs[_F_BEY],
+                o[S.E_PSI] + c.e_psi_noise_std_rad * row[_N_EPSI] + fs[_F_BEPSI],
                 o[S.CURVATURE] + c.curvature_noise_std_1pm * row[_N_K],
                 kp + c.curvature_noise_std_1pm * row[_N_KP])
 
@@ -230,95 +486,43 @@ class Sensors:
                 self.log.e_y_measured_m[k] = e
                 self.log.e_y_seen_m[k] = e
             return out
-        o = obs.tolist()
-        cfg = self.cfg
-        c, i = cfg.camera, cfg.imu
-        t = k * self.dt_s
-        row = self._rows[self._row]
-        # slowly varying biases (Gauss-Markov)
-        if c.e_y_bias_std_m > 0.0:
-            self.cam_bias_e_y_m = self._a_cam * self.cam_bias_e_y_m + self._w_cam * c.e_y_bias_std_m * row[_N_BEY]
-        if c.e_psi_bias_std_rad > 0.0:
-            self.cam_bias_e_psi_rad = (self._a_cam * self.cam_bias_e_psi_rad
-                                       + self._w_cam * c.e_psi_bias_std_rad * row[_N_BEPSI])
-        if i.yaw_rate_bias_radps > 0.0:
-            self.imu_bias_radps = self._a_imu * self.imu_bias_radps + self._w_imu * i.yaw_rate_bias_radps * row[_N_BR]
-        # dropout episodes
+        if k * self.dt_s >= self._drop_end:
+            self._next_dropouts(k * self.dt_s)
+        if self._kp_py:
+            self._preview_at_range(k * self.dt_s)
+        r = _sensors_step(obs, *self._args)
+        if r:
+            self._service(r, obs, k)
+        return out
+
+    def _next_dropouts(self, t: float) -> None:
+        """The lane-lost episodes that begin once the current one has ended at time ``t`` [s]."""
+        c = self.cfg.camera
         while t >= self._drop_end:
-            rate = c.dropout_rate_per_s
-            self._drop_start = self._drop_end + self._drop_rng.exponential(1.0 / rate)
+            self._drop_start = self._drop_end + self._drop_rng.exponential(1.0 / c.dropout_rate_per_s)
             self._drop_end = self._drop_start + self._drop_rng.exponential(c.dropout_mean_duration_s)
             self.dropouts.append((self._drop_start, self._drop_end - self._drop_start))
-        # camera: capture, deliver, hold
+        self._fs[_F_DROP_START], self._fs[_F_DROP_END] = self._drop_start, self._drop_end
+
+    def _preview_at_range(self, t: float) -> None:
+        """At a capture outside a lane-lost episode: the road's curvature at the camera's range (the compiled step
+        keeps the same phase, so both see the same captures)."""
         self._cam_phase += self._cam_inc
         if self._cam_phase >= 1.0 - 1e-9:
             self._cam_phase -= 1.0
-            self._cam_q.append((k + self.cam_delay, k, self._capture_frame(o, t, row)))
-        new_frame = None
-        q = self._cam_q
-        while q and q[0][0] <= k:
-            _, cstep, frame = q.popleft()
-            if frame is None:
-                self.lane_lost = True
-            else:
-                self.lane_lost = False
-                self._prev_cam = (self._held_cam_step, self._held_cam[0])
-                self._held_cam = frame
-                self._held_cam_step = cstep
-                new_frame = (cstep, frame)
-        self.frame_age_s = (k - self._held_cam_step) * self.dt_s
-        # IMU
-        self._imu_phase += self._imu_inc
-        if self._imu_phase >= 1.0 - 1e-9:
-            self._imu_phase -= 1.0
-            self._imu_q.append((k + self.imu_delay, k,
-                                o[S.YAW_RATE] + i.yaw_rate_noise_std_radps * row[_N_R] + self.imu_bias_radps))
-        imu_new = None
-        q = self._imu_q
-        while q and q[0][0] <= k:
-            imu_new = q.popleft()[2]
-            self._held_r = imu_new
-        v = o[S.SPEED] + cfg.speed.noise_std_mps * row[_N_V]
-        delta = self._steer(o[S.STEER_APPLIED])
-        self._row += 1
-        if self._row == _BLOCK:
-            self._rows = self._rng.standard_normal((_BLOCK, 9)).tolist()
-            self._row = 0
-        ey, epsi, kap, kp = self._held_cam
-        out[:] = obs
-        if self.kalman:
-            f = self.filter
-            f.step(k, delta, v, imu_new,
-                   None if new_frame is None else (new_frame[0], new_frame[1][:3]))
-            x = f.x.tolist()
-            out[S.E_Y] = x[0]
-            out[S.E_Y_DOT] = x[1]
-            out[S.E_PSI] = x[2]
-            out[S.E_PSI_DOT] = x[3]
-            out[S.CURVATURE] = x[4]
-            out[S.YAW_RATE] = x[3] + v * x[4]
-        else:
-            prev = self._prev_cam
-            if prev is not None and self._held_cam_step > prev[0]:
-                e_y_dot = (ey - prev[1]) / ((self._held_cam_step - prev[0]) * self.dt_s)
-            else:
-                e_y_dot = 0.0
-            out[S.E_Y] = ey
-            out[S.E_Y_DOT] = e_y_dot
-            out[S.E_PSI] = epsi
-            out[S.E_PSI_DOT] = self._held_r - v * kap
-            out[S.CURVATURE] = kap
-            out[S.YAW_RATE] = self._held_r
-        out[S.CURVATURE_PREVIEW] = kp
-        out[S.SPEED] = v
-        out[S.STEER_APPLIED] = delta
-        log = self.log
-        if log is not None:
-            log.e_y_measured_m[k] = ey
-            log.e_y_seen_m[k] = out[S.E_Y]
-            log.lane_lost[k] = self.lane_lost
-            if self.kalman:
-                log.estimate[k] = self.filter.x
-                log.covariance[k] = self.filter.P
-                log.truth[k] = (o[S.E_Y], o[S.E_Y_DOT], o[S.E_PSI], o[S.E_PSI_DOT], o[S.CURVATURE], self.imu_bias_radps)
-        return out
+            if not (self._drop_start <= t < self._drop_end):
+                self._fs[_F_KP_RANGE] = self._curvature_ahead(self.cfg.camera.range_m)
+
+    def _service(self, r: int, obs, k: int) -> None:
+        """What the compiled step asked for: the model of a new speed cell (then the step runs), a new noise block."""
+        while r == _NEED_CELL:
+            v = float(obs[S.SPEED]) + float(self._fs[_F_STD_V]) * float(self._noise[k % _BLOCK, _N_V])
+            self.filter._cell_of(v)
+            self._pack_args()
+            r = _sensors_step(obs, *self._args)
+        if r == _NEED_NOISE:
+            self._rng.standard_normal(out=self._noise)
+
+
+_NO_FILTER = (np.zeros((1 + KB_EXTRA, 48)), np.zeros((2, 4), np.int64), np.zeros((1, N_STATE, N_STATE + 1)),
+              np.zeros(1, np.int64))
