@@ -1,12 +1,21 @@
-"""One way to run independent jobs on this machine's cores: a fork process pool, one thread per worker."""
+"""One way to run independent jobs on this machine's cores: a fork process pool, one thread per worker.
+
+:func:`process_pool` is the one pool (the sweeps' ``process`` executor and :func:`parallel_map` both use it).
+With ``fork`` the workers inherit what this process holds when the pool starts: imported modules, compiled
+numba kernels (those that cannot be cached on disk too), and the plant cache of
+:mod:`neurodob.experiments.plants`. ``warm(jobs)``, run here just before the fork, fills those caches once
+for every worker (a sweep passes :func:`neurodob.experiments.sweep.runs.warm_plants`): the plants and kernels
+are then built once per sweep, not once per worker. Jobs may carry a ``cost_hint`` (seconds of work, any
+scale): the pool hands out the costliest first, so the last job to finish is a short one (the tail)."""
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import multiprocessing as mp
 import os
 import signal
 import sys
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 
 THREAD_VARS = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
@@ -42,10 +51,54 @@ def default_workers() -> int:
     return max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 8))
 
 
+def start_method() -> str:
+    """``fork`` where the platform has it (the workers inherit this process's caches), else ``spawn``."""
+    return "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+
+
+def costliest_first(jobs: Sequence) -> list:
+    """``jobs`` with those of the largest ``cost_hint`` first (a stable sort: equal or absent hints keep their
+    order). Handed out in this order, the pool's last job is one of the shortest, so the workers finish
+    close together (longest processing time first)."""
+    jobs = list(jobs)
+    hints = [getattr(j, "cost_hint", None) for j in jobs]
+    if all(h is None for h in hints) or len(set(hints)) == 1:
+        return jobs
+    order = sorted(range(len(jobs)), key=lambda i: -(hints[i] or 0.0))
+    return [jobs[i] for i in order]
+
+
+@contextlib.contextmanager
+def process_pool(workers: int, jobs: Sequence = (), warm: Callable[[Sequence], None] | None = None):
+    """A process pool of ``workers`` processes (``fork`` where available), one thread each, children ignoring
+    Ctrl-C; ``warm(jobs)`` runs in this process first, so that forked workers inherit what it built.
+    Closed on a normal exit, terminated (at once) on an exception or an interruption."""
+    method = start_method()
+    if warm is not None and method == "fork":
+        warm(jobs)
+    pool = mp.get_context(method).Pool(processes=workers, initializer=init_worker)
+    try:
+        yield pool
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def imap_unordered(fn: Callable, jobs: Sequence, workers: int,
+                   warm: Callable[[Sequence], None] | None = None) -> Iterator:
+    """``fn(job)`` for every job over :func:`process_pool`, each result as soon as it is done (any order),
+    the costliest jobs handed out first (:func:`costliest_first`). Closing the generator stops the pool."""
+    jobs = costliest_first(jobs)
+    with process_pool(workers, jobs, warm) as pool:
+        yield from pool.imap_unordered(fn, jobs, chunksize=1)
+
+
 def parallel_map(fn: Callable, jobs: Sequence, workers: int | None = None, desc: str | None = None,
-                 progress: bool = True) -> list:
-    """``[fn(job) for job in jobs]`` over a process pool (serial when ``workers == 1``), in order,
-    with a tqdm bar. ``fn`` must be a top-level (picklable) function."""
+                 progress: bool = True, warm: Callable[[Sequence], None] | None = None) -> list:
+    """``[fn(job) for job in jobs]`` over :func:`process_pool` (serial when ``workers == 1``), in order,
+    with a tqdm bar. ``fn`` must be a top-level (picklable) function; ``warm(jobs)`` runs here before the
+    fork (see the module's docstring)."""
     from tqdm.auto import tqdm
 
     jobs = list(jobs)
@@ -58,8 +111,7 @@ def parallel_map(fn: Callable, jobs: Sequence, workers: int | None = None, desc:
                 out.append(fn(j))
                 bar.update()
             return out
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-        with ctx.Pool(min(workers, len(jobs)), initializer=init_worker) as pool:
+        with process_pool(min(workers, len(jobs)), jobs, warm) as pool:
             out = []
             for r in pool.imap(fn, jobs):
                 out.append(r)

@@ -16,10 +16,18 @@ MAX_PLANTS = 8  # per process; least recently used goes first
 _CACHE: "OrderedDict[tuple, object]" = OrderedDict()
 
 
+def plant_key(cfg: "PlantConfig", road: "Road") -> tuple:
+    """The cache's key: the config and the road's spec (equal roads share a plant)."""
+    return (cfg, road.spec)
+
+
 def plant_for(cfg: "PlantConfig", road: "Road"):
-    """The cached :class:`Plant` for ``cfg`` on ``road`` (built on first use; keyed by the config and the
-    road's spec, so equal roads share a plant)."""
-    key = (cfg, road.spec)
+    """The cached :class:`Plant` for ``cfg`` on ``road`` (built on first use; keyed by :func:`plant_key`).
+
+    A process pool forked after this process built a plant inherits it (each worker its own copy): the
+    sweeps' process executor builds the plants of a sweep here before the fork
+    (:func:`neurodob.experiments.sweep.runs.warm_plants`)."""
+    key = plant_key(cfg, road)
     plant = _CACHE.get(key)
     if plant is None:
         from neurodob.vehicle.plant import Plant

@@ -10,34 +10,28 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 from neurodob.config import check_range, to_dict
 from neurodob.errors import ConfigError
-from neurodob.experiments.parallel import THREAD_VARS, init_worker, one_thread
+from neurodob.experiments.parallel import THREAD_VARS, imap_unordered, one_thread
 from neurodob.experiments.sweep.config import EXECUTORS, RESULTS_FILE, ExecutorUnavailable, SweepConfig
 from neurodob.experiments.sweep.results import _ResultsWriter, read_results
-from neurodob.experiments.sweep.runs import expand, run_one, validate
+from neurodob.experiments.sweep.runs import expand, run_one, validate, warm_plants
 from neurodob.experiments.sweep.summary import summarise, write_summary
 
 
-def _serial(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one) -> Iterator[dict]:
+def _serial(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one,
+            warm: Callable | None = None) -> Iterator[dict]:
     for s in specs:
         yield fn(s)
 
 
-def _process(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one) -> Iterator[dict]:
-    import multiprocessing as mp
-
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    ctx = mp.get_context(method)
-    pool = ctx.Pool(processes=workers, initializer=init_worker)
-    try:
-        for rec in pool.imap_unordered(fn, specs, chunksize=1):
-            yield rec
-        pool.close()
-    finally:
-        pool.terminate()
-        pool.join()
+def _process(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one,
+             warm: Callable | None = None) -> Iterator[dict]:
+    """The one process pool (:func:`neurodob.experiments.parallel.imap_unordered`): ``warm(specs)`` here before
+    the fork, the costliest runs handed out first, each record as soon as it is done."""
+    return imap_unordered(fn, specs, workers, warm)
 
 
-def _ray(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one) -> Iterator[dict]:
+def _ray(specs: Sequence, workers: int, address: str | None, fn: Callable = run_one,
+         warm: Callable | None = None) -> Iterator[dict]:
     ray = import_ray()
     started_here = False
     if not ray.is_initialized():
@@ -93,7 +87,7 @@ _EXECUTOR_FNS = {"serial": _serial, "process": _process, "ray": _ray}
 def run_jobs(jobs: Sequence, out_dir: str | os.PathLike, fn: Callable[[object], dict] = run_one,
              executor: str = "process", workers: int | None = None, address: str | None = None,
              progress: bool | None = None, on_result: Callable[[dict], None] | None = None,
-             desc: str = "runs") -> dict:
+             desc: str = "runs", warm: Callable[[Sequence], object] | None = None) -> dict:
     """Run every job whose ``run_id`` has no ``ok`` record in ``out_dir/results.jsonl`` yet, appending
     each record (``fn(job)``: a JSON-able dict with ``run_id`` and ``status``) the moment it is done,
     so a killed run resumes where it stopped. ``fn`` and the jobs must be picklable (top-level
@@ -101,8 +95,10 @@ def run_jobs(jobs: Sequence, out_dir: str | os.PathLike, fn: Callable[[object], 
 
     ``on_result(record)`` is called after each record is safely on disk (an exception it raises stops
     the run; what was written stays). ``progress``: None = a tqdm bar when stderr is a terminal.
-    The folder is locked while the jobs run (:func:`neurodob.io.folder_lock`): a second run on it is
-    refused with one line naming the owner's PID.
+    ``warm(jobs)``: run in this process before the process executor forks its pool, to build what every
+    worker would otherwise build for itself (default: :func:`~neurodob.experiments.sweep.runs.warm_plants`
+    when ``fn`` is :func:`run_one`). The folder is locked while the jobs run (:func:`neurodob.io.folder_lock`):
+    a second run on it is refused with one line naming the owner's PID.
     """
     from neurodob.io import check_output, folder_lock, output_folder
 
@@ -116,13 +112,15 @@ def run_jobs(jobs: Sequence, out_dir: str | os.PathLike, fn: Callable[[object], 
     out = Path(out_dir)
     check_output(out / RESULTS_FILE, what="the results file")
     with output_folder(out), folder_lock(out, "another run", hint=_LOCK_HINT):
-        return _run_jobs_locked(jobs, out, fn, executor, workers, address, progress, on_result, desc)
+        if warm is None and fn is run_one:
+            warm = warm_plants
+        return _run_jobs_locked(jobs, out, fn, executor, workers, address, progress, on_result, desc, warm)
 
 
 _LOCK_HINT = "; wait for it to finish or give another --out"
 
 
-def _run_jobs_locked(jobs, out: Path, fn, executor, workers, address, progress, on_result, desc) -> dict:
+def _run_jobs_locked(jobs, out: Path, fn, executor, workers, address, progress, on_result, desc, warm) -> dict:
     from tqdm.auto import tqdm
 
     results_path = out / RESULTS_FILE
@@ -136,7 +134,7 @@ def _run_jobs_locked(jobs, out: Path, fn, executor, workers, address, progress, 
     writer = _ResultsWriter(results_path)
     bar = tqdm(total=len(jobs), initial=stats["skipped"], desc=desc, unit="run",
                disable=None if progress is None else not progress, smoothing=0.1)
-    gen = _EXECUTOR_FNS[executor](todo, min(workers, max(len(todo), 1)), address, fn) if todo else iter(())
+    gen = _EXECUTOR_FNS[executor](todo, min(workers, max(len(todo), 1)), address, fn, warm) if todo else iter(())
     try:
         for rec in gen:
             writer.write(rec)

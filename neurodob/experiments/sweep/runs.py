@@ -55,9 +55,33 @@ class RunSpec:
         text = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    @property
+    def cost_hint(self) -> float | None:
+        """Simulated seconds of this run (its ``duration_s``, else its road's length at its speed): what the
+        process pool orders its jobs by, costliest first (:func:`neurodob.experiments.parallel.costliest_first`);
+        None when the road cannot be read (the run itself then reports why)."""
+        if self.duration_s is not None:
+            return float(self.duration_s)
+        length = _road_length_m(self.road)
+        return None if length is None else length / (self.speed_kmh * KMH)
+
 
 _LATER_FIELDS = tuple(f for f in dataclasses.fields(RunSpec) if f.name in ("plant_overrides_json", "design_speed_kmh",
                                                                                   "sensors"))
+
+
+_ROAD_LENGTHS: dict = {}  # road name or file -> length [m], per process
+
+
+def _road_length_m(road: str) -> float | None:
+    if road not in _ROAD_LENGTHS:
+        from neurodob.road.geometry import load_road
+
+        try:
+            _ROAD_LENGTHS[road] = load_road(road).length_m
+        except NeurodobError:
+            _ROAD_LENGTHS[road] = None
+    return _ROAD_LENGTHS[road]
 
 
 _DIGESTS: dict = {}  # (path, mtime, size) -> sha256, per process
@@ -226,27 +250,75 @@ def _is_file(path: str) -> bool:
         return False
 
 
+def _resolve(spec: RunSpec):
+    """The spec's names resolved once into objects: (design config, plant config, road, driver, sensors)."""
+    from neurodob.controllers import load_driver
+    from neurodob.vehicle.plant_config import load_plant
+    from neurodob.road.geometry import Road, load_road
+    from neurodob.sensing.config import load_sensors
+
+    base = load_plant(spec.plant)
+    design_kmh = spec.speed_kmh if spec.design_speed_kmh is None else spec.design_speed_kmh
+    cfg = base.replace(**{"speed.speed_mps": design_kmh * KMH})         # what the controllers design for
+    plant_cfg = base.replace(**{"speed.speed_mps": spec.speed_kmh * KMH, **json.loads(spec.plant_overrides_json)})
+    road = load_road(spec.road)
+    if spec.friction is not None:
+        road = Road(road.spec.with_friction(spec.friction, name=road.name))
+    driver = None if spec.driver is None else load_driver(spec.driver)
+    sensors = None if spec.sensors is None else load_sensors(spec.sensors)
+    return cfg, plant_cfg, road, driver, sensors
+
+
+def warm_plants(specs) -> int:
+    """Build, in this process, the plants ``specs`` will run on (at most the cache's size,
+    :data:`neurodob.experiments.plants.MAX_PLANTS`, in the order of the specs) and load the compiled closed
+    loop by one control step on the first: a process pool forked afterwards inherits them, so its
+    workers neither build a plant nor compile a kernel (the process executor calls it before the fork).
+    A spec that does not resolve or build is left to its run, which records why. Returns the plants built."""
+    from neurodob.experiments.plants import MAX_PLANTS, cached_plants, plant_key
+
+    keys, built = set(), 0
+    for spec in specs:
+        if len(keys) >= MAX_PLANTS:
+            break
+        try:
+            cfg, plant_cfg, road, _, _ = _resolve(spec)
+            key = plant_key(plant_cfg, road)
+            if key in keys:
+                continue
+            keys.add(key)
+            before = cached_plants()
+            plant = _plant_for(plant_cfg, road)
+            if cached_plants() > before:
+                built += 1
+            if len(keys) == 1:
+                _warm_kernel(spec, cfg, plant)
+        except (NeurodobError, OSError, ValueError, KeyError, RuntimeError):
+            continue   # the run itself fails the same way and records it
+    return built
+
+
+def _warm_kernel(spec: RunSpec, cfg, plant) -> None:
+    """One control step of ``spec``'s controller on ``plant`` (compiles or loads the closed-loop kernel here)."""
+    from neurodob.controllers import make_controller
+    from neurodob.sim.rollout import rollout
+
+    if spec.controller_name == "driver":
+        return   # a driver controller needs its driver; the kernel loads on the first run instead
+    ctrl = make_controller(spec.controller_name, plant=cfg, model=spec.model, **json.loads(spec.options_json))
+    rollout(ctrl, plant=plant, duration_s=plant.control_timestep_s, seed=spec.seed, record_qpos=False)
+
+
 def run_one(spec: RunSpec) -> dict:
     """Run ``spec`` and return its result record (never raises for a failing run: ``status: error``)."""
     t0, c0 = time.perf_counter(), time.process_time()
     rec = {"run_id": spec.run_id, "spec": dataclasses.asdict(spec)}
     try:
-        from neurodob.controllers import load_driver, make_controller
-        from neurodob.vehicle.plant_config import load_plant
-        from neurodob.road.geometry import Road, load_road
+        from neurodob.controllers import make_controller
         from neurodob.sim.rollout import rollout, trajectory_metrics
-        from neurodob.sensing.config import load_sensors
 
         # the spec's names resolved once, here; everything below takes the objects
-        base = load_plant(spec.plant)
-        design_kmh = spec.speed_kmh if spec.design_speed_kmh is None else spec.design_speed_kmh
-        cfg = base.replace(**{"speed.speed_mps": design_kmh * KMH})         # what the controllers design for
-        plant_cfg = base.replace(**{"speed.speed_mps": spec.speed_kmh * KMH, **json.loads(spec.plant_overrides_json)})
-        road = load_road(spec.road)
-        if spec.friction is not None:
-            road = Road(road.spec.with_friction(spec.friction, name=road.name))
-        driver = None if spec.driver is None else load_driver(spec.driver)
-        sensors = None if spec.sensors is None else load_sensors(spec.sensors)
+        cfg, plant_cfg, road, driver, sensors = _resolve(spec)
         plant = _plant_for(plant_cfg, road)
         ctrl = make_controller(spec.controller_name, plant=cfg, driver=driver, model=spec.model,
                                **json.loads(spec.options_json))
@@ -275,17 +347,12 @@ def run_one(spec: RunSpec) -> dict:
     return rec
 
 
-_LANE_LIMITS: dict = {}
-
-
 def lane_limit_m(plant) -> float:
-    """|e_y| beyond which the car's body crosses a lane line [m] (the lane_keeping tasks' limit)."""
-    key = (plant.road.lane_width_m, plant.cfg.vehicle)
-    if key not in _LANE_LIMITS:
-        from neurodob.tasks.lane_keeping import car_half_width_m
+    """|e_y| beyond which the car's body crosses a lane line [m] (the lane_keeping tasks' limit:
+    :func:`neurodob.sim.termination.plant_lane_limit_m`, which imports no dm_control)."""
+    from neurodob.sim.termination import plant_lane_limit_m
 
-        _LANE_LIMITS[key] = 0.5 * plant.road.lane_width_m - car_half_width_m(plant.model)
-    return _LANE_LIMITS[key]
+    return plant_lane_limit_m(plant)
 
 
 def lane_departures(e_y_m, limit_m: float, dt_s: float) -> dict:

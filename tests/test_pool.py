@@ -1,0 +1,84 @@
+"""The process pool: workers inherit the plants built before the fork, the costliest runs go first, and a
+pooled sweep gives the serial sweep's numbers to the bit whatever order its runs took."""
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import os
+
+import pytest
+
+from neurodob.experiments import sweep as sw
+from neurodob.experiments.parallel import costliest_first, parallel_map
+from neurodob.experiments.plants import cached_plants, clear_plant_cache
+from neurodob.experiments.sweep.runs import warm_plants
+
+needs_fork = pytest.mark.skipif("fork" not in mp.get_all_start_methods(), reason="workers inherit caches only by fork")
+
+
+def cfg(**over):
+    return sw.sweep_config_from_dict({"name": "pool", "roads": ["map2"], "controllers": ["lqr"], "seeds": [0],
+                                      "duration_s": 1.0, **over})
+
+
+def plants_seen_by_worker(_job) -> tuple[int, int]:
+    """(plants in this worker's cache before it built any, its pid)."""
+    return cached_plants(), os.getpid()
+
+
+@needs_fork
+def test_workers_inherit_the_plants_warm_plants_built_before_the_fork():
+    specs = sw.expand(cfg(roads=["map1", "map2"], speeds_kmh=[40, 60]))   # 4 runs, 4 distinct plants
+    clear_plant_cache()
+    try:
+        assert warm_plants(specs) == 4 and cached_plants() == 4
+        clear_plant_cache()
+        warm = parallel_map(plants_seen_by_worker, specs, workers=2, progress=False, warm=warm_plants)
+        assert all(n == 4 for n, _ in warm) and all(pid != os.getpid() for _, pid in warm)
+        clear_plant_cache()
+        cold = parallel_map(plants_seen_by_worker, specs, workers=2, progress=False)
+        assert [n for n, _ in cold] == [0, 0, 0, 0]   # without warm-up each worker builds its own
+    finally:
+        clear_plant_cache()
+
+
+def test_warm_plants_builds_each_distinct_plant_once_and_skips_what_does_not_resolve():
+    specs = sw.expand(cfg(controllers=["lqr", "lqr-ff"], seeds=[0, 1]))   # 4 runs on one plant
+    clear_plant_cache()
+    try:
+        assert warm_plants(specs) == 1 and cached_plants() == 1
+        assert warm_plants(specs) == 0   # already cached
+        broken = [dataclasses.replace(specs[0], road="no_such_road")]
+        assert warm_plants(broken) == 0   # left to the run, which records why
+        assert sw.run_one(broken[0])["status"] == "error"
+    finally:
+        clear_plant_cache()
+
+
+def test_the_costliest_runs_are_handed_out_first_and_equal_ones_keep_their_order():
+    specs = sw.expand(cfg(roads=["map2", "highway"], speeds_kmh=[40, 80], duration_s=None))
+    hints = [s.cost_hint for s in specs]
+    assert hints == pytest.approx([1389.0 / (40 / 3.6), 1389.0 / (80 / 3.6), 2300.0 / (40 / 3.6), 2300.0 / (80 / 3.6)])
+    ordered = costliest_first(specs)
+    assert [s.cost_hint for s in ordered] == sorted(hints, reverse=True)
+    same = sw.expand(cfg(controllers=["lqr", "lqr-ff"], seeds=[0, 1, 2]))   # all 1.0 s: the order is kept
+    assert costliest_first(same) == same
+    assert costliest_first([3, 1, 2]) == [3, 1, 2]   # no hints at all: unchanged
+
+
+@needs_fork
+def test_a_pooled_sweep_in_costliest_first_order_gives_the_serial_numbers(tmp_path):
+    c = cfg(roads=["map2", "straight"], controllers=["lqr", "lqr-ff"], speeds_kmh=[60, 90], duration_s=None)
+    specs = sw.expand(c)
+    assert [s.run_id for s in costliest_first(specs)] != [s.run_id for s in specs]   # the pool reorders them
+    clear_plant_cache()
+    a = sw.run_sweep(c, tmp_path / "serial", executor="serial", progress=False, summary=False)
+    clear_plant_cache()
+    b = sw.run_sweep(c, tmp_path / "process", executor="process", workers=2, progress=False, summary=False)
+    assert a["ran"] == b["ran"] == 8 and a["errors"] == b["errors"] == 0
+    serial = {r["run_id"]: r["metrics"] for r in sw.read_results(tmp_path / "serial" / sw.RESULTS_FILE)}
+    pooled = {r["run_id"]: r["metrics"] for r in sw.read_results(tmp_path / "process" / sw.RESULTS_FILE)}
+    assert serial == pooled   # every metric equal to the last bit (JSON floats round-trip exactly)
+    assert all(m["duration_s"] > 50.0 for m in serial.values())   # whole roads, not a stub
+    pids = {r["timing"]["pid"] for r in sw.read_results(tmp_path / "process" / sw.RESULTS_FILE)}
+    assert len(pids) == 2 and os.getpid() not in pids
