@@ -89,6 +89,8 @@ def test_quick_closed_loop_section_reports_both_recipes_and_the_targets(quick_ru
     assert len(cl["test_roads"]) == m["config"]["closed_loop_test_roads"] >= 1
     for d in D:
         assert math.isfinite(cl["per_driver"][d]["test_roads"]["mean"]) and math.isfinite(cl["per_driver"][d]["lqr_test_roads"]["mean"])
+        # the perturbation floor: a real drive against the driver's own, so positive (0.1 mrad moves every car)
+        assert 0 < cl["per_driver"][d]["perturbation_floor"]["mean"] < 0.5
     # our D0 model drives map2 closer to D0's own drive than plain LQR does
     assert cl["per_driver"]["D0"]["ours"]["mean"] < cl["per_driver"]["D0"]["lqr"]["mean"]
     for case in ("case1", "case2", "case3"):
@@ -116,6 +118,14 @@ def test_closed_loop_discussion_follows_the_numbers(quick_run):
         worse["closed_loop"]["per_driver"][d]["ours"]["mean"] = 10.0   # ours far from every driver
     after = discussion(worse)
     assert before[0] != after[0] and "for 0 of" in after[0]
+    # the perturbation-floor sentence appears exactly when a driver's perturbation floor exceeds its target
+    fam = [d for d in m["closed_loop"]["drivers"] if d != m["config"]["driver"]]
+    for value, expect in ((0.0, False), (10.0, True)):
+        mm = copy.deepcopy(m)
+        for d in fam:
+            mm["closed_loop"]["per_driver"][d]["perturbation_floor"]["mean"] = value
+        said = [x for x in discussion(mm) if "perturbation floor exceeds the target" in x]
+        assert bool(said) == expect and (not said or all(d in said[0] for d in fam))
     met = {t["target"]: t["met"] for t in targets(worse)}
     assert not any(v for k, v in met.items() if "rmse_e_y_vs_driver_m" in k)
 

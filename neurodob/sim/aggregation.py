@@ -103,7 +103,7 @@ from neurodob.vehicle.bicycle import BicycleModel
 from neurodob.vehicle.plant import Plant
 from neurodob.vehicle.plant_config import PlantConfig
 
-__all__ = ["LearnConfig", "learn", "RECIPES", "RECIPE", "validation_roads_for", "symmetry_test"]
+__all__ = ["LearnConfig", "learn", "RECIPES", "RECIPE", "validation_roads_for", "symmetry_test", "NoisyDriver"]
 
 _STATE = ("e_y", "e_y_dot", "e_psi", "e_psi_dot")
 _AHEAD = tuple(f"curvature_ahead_{t}s" for t in ("0.25", "0.5", "1", "2", "4"))
@@ -179,8 +179,12 @@ class _Mixture(Controller):
         return u
 
 
-class _NoisyDriver(Controller):
-    """DART's supervisor: the driver's command plus low-passed Gaussian noise of std ``sigma_rad``."""
+class NoisyDriver(Controller):
+    """A driver whose command gets low-passed Gaussian noise of std ``sigma_rad`` (first order, corner
+    ``bandwidth_hz``; 0: white) added at the wheel: DART's supervisor, and the reproduction's perturbation
+    floor (a driver's drive against its drive with an imperceptible perturbation). ``sync``: the driver's
+    internal steering state follows the perturbed command (DART); off, the perturbation acts at the wheel only.
+    ``labels``: the driver's own commands, before the noise."""
 
     name = "dart"
     perceives_road = True   # the supervisor is the driver
@@ -216,6 +220,7 @@ def _metrics(traj, quiet_ref) -> dict:
     m = trajectory_metrics(traj)
     keep = ("rmse_e_y_m", "max_abs_e_y_m", "rms_steer_rate_radps", "steer_power_above_2hz_fraction", "termination")
     out = {k: m[k] for k in keep}
+    out["termination"] = str(out["termination"])  # plain data: a checkpoint holds no enum (weights-only loading)
     out.update({k: v for k, v in imitation_metrics(traj, quiet_ref, quiet_ref).items()
                 if k in ("rmse_e_y_vs_driver_m", "rmse_steer_vs_driver_own_rad")})
     return out
@@ -366,7 +371,7 @@ def learn(roads: Sequence[Road], driver, plant: PlantConfig, rounds_dir: str | P
                     seed_i = run_seed
                 else:
                     sigma = _dart_sigma(best[2], data, c.dart_scale)
-                    pol = _NoisyDriver(make_driver(driver, plant), sigma, c.dart_bandwidth_hz, bike.ts_s, c.sync)
+                    pol = NoisyDriver(make_driver(driver, plant), sigma, c.dart_bandwidth_hz, bike.ts_s, c.sync)
                     seed_i = _int_seed(round_ss[i])
                 traj = rollout(pol, plant=p, duration_s=c.duration_s, seed=seed_i, shadow={"lqr": lqr},
                                record_qpos=False, sensors=sensors)

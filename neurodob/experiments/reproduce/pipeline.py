@@ -14,8 +14,16 @@ from neurodob.experiments.reproduce.figures import make_figures, make_video
 from neurodob.experiments.reproduce.jobs import (CollectJob, EvalJob, PersonalJob, TrainJob, collect_job, eval_job,
                                                  personal_job, train_job)
 from neurodob.experiments.reproduce.baselines import run_sections, section_figures
-from neurodob.experiments.reproduce.closed_loop import closed_loop_figure, closed_loop_section, learn_stage
+from neurodob.experiments.reproduce.closed_loop import closed_loop_figure, closed_loop_section, learn_job, learn_jobs
+from neurodob.experiments.reproduce.closed_loop.section import cpu_time_s
 from neurodob.experiments.reproduce.report import render_report
+
+
+def _call(pair):
+    """``fn(job)`` for a ``(fn, job)`` pair: one pool stage runs jobs of several kinds (fn top-level, so picklable)."""
+    fn, job = pair
+    return fn(job)
+
 
 def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = ReproduceConfig(),
               progress: bool = True) -> dict:
@@ -32,6 +40,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     seeds = [c.base_seed + k for k in range(c.seeds)]
     W = c.workers
     stages = tqdm(total=6, desc="reproduce", disable=None if progress else True)
+    stage_end_s: dict[str, float] = {}   # wall time [s] from the start at which each stage ended
 
     # 1. data: D0 on map1 and map3; every personal driver on the personalisation training road
     collect_jobs = {}
@@ -54,6 +63,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
         log_ds = dataclasses.replace(log_ds, columns={k: v[keep] for k, v in log_ds.columns.items()})
     log_path = str(out / "data" / "highway_log.npz")
     save_dataset(log_path, log_ds.columns, log_ds.metadata)
+    stage_end_s["collect"] = time.perf_counter() - t_start
     stages.update()
 
     # 2. training: per case road x seed, per personal driver (base seed), the log model (base seed)
@@ -79,10 +89,20 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     train_jobs[("log",)] = TrainJob(data=(log_path,), seed=c.base_seed, max_epochs=c.max_epochs,
                                     time_fraction=c.log_train_fraction,
                                     out=str(out / "models" / "neurodob_highway_log.pt"))
-    trained = parallel_map(train_job, list(train_jobs.values()), W, "train", progress)
+    # ours (closed-loop aggregation) needs none of the paper's data or models: its jobs share this pool stage,
+    # the paper's trainings first (the longest jobs first keeps both cores busy to the end)
+    learn_keys, learn_list = learn_jobs(c, seeds, out)
+    t_train, c_train = time.perf_counter(), cpu_time_s()
+    done = parallel_map(_call, [(train_job, j) for j in train_jobs.values()] + [(learn_job, j) for j in learn_list],
+                        W, "train + learn", progress)
+    trained = done[:len(train_jobs)]
+    learned = dict(zip(learn_keys, done[len(train_jobs):]))
+    learned["timing_s"] = {"wall": time.perf_counter() - t_train, "cpu": cpu_time_s() - c_train,
+                           "shared_with": "the paper's training (one pool stage)"}
     models = dict(zip(train_jobs, trained))
     personal_models = {d: models.get(("personal", d)) or models[("case", c.personal_train_road, c.base_seed)]
                        for d in c.drivers}
+    stage_end_s["train + learn"] = time.perf_counter() - t_start
     stages.update()
 
     # 3. closed-loop evaluation per case, controller and seed (seed 0 trajectories kept for plots)
@@ -96,10 +116,12 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
                     model=models[("case", train_road, s)]["path"] if name == "neurodob" else None,
                     shadow_drivers=(c.driver,), keep=s == seeds[0], sensors=c.sensors))
     evals = parallel_map(eval_job, eval_jobs, W, "evaluate", progress)
+    stage_end_s["evaluate"] = time.perf_counter() - t_start
     stages.update()
 
     # 4. steering experiment on the log (open loop, held-out part)
     steering = steering_experiment(log_path, models[("log",)]["path"], c.log_train_fraction)
+    stage_end_s["steering experiment"] = time.perf_counter() - t_start
     stages.update()
 
     # 5. personalisation: model i replayed on driver j's held-out drive of the test road
@@ -113,12 +135,12 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
                for p in logs]
     # the baselines' sections (reproduce/baselines.py): the LQR trade-off and many roads with bootstrap intervals
     # ours (reproduce/closed_loop/): trained by closed-loop aggregation, then in the baselines' sections too
-    learned = learn_stage(c, seeds, W, progress, out)
     ours_map1 = [learned[(c.driver, c.personal_train_road, s)]["path"] for s in seeds]
     baseline_sections = run_sections(c, {"neurodob": [models[("case", "map1", s)]["path"] for s in seeds],
                                          "neurodob learn": ours_map1}, W, progress)
     # the closed-loop section: the paper's recipe and ours side by side
     closed_loop = closed_loop_section(c, paths, models, personal_models, seeds, learned, W, progress, out)
+    stage_end_s["personalisation, sections, closed loop"] = time.perf_counter() - t_start
     stages.update()
 
     # 6. metrics, figures, video, report
@@ -158,6 +180,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
         metrics["video"] = None
         metrics["video_error"] = f"{type(exc).__name__}: {exc}"
     metrics["wall_time_s"] = time.perf_counter() - t_start
+    metrics["stage_end_s"] = stage_end_s
     write_json(out / "metrics.json", metrics)
     report = render_report(metrics)
     atomic_write(out / "report.md", lambda fh: fh.write(report), mode="w")

@@ -1,7 +1,7 @@
 """The reproduction's closed-loop section: the paper's recipe and ours, side by side.
 
 **Ours** (:func:`neurodob.sim.aggregation.learn`: the recipe chosen per driver on validation roads --
-seeded roads of the training road's family -- among the linear and linear-history laws, synchronised
+seeded roads of the training road's family -- among the linear and linear-history laws (``REPRO_RECIPES``), synchronised
 DAgger rounds kept only when they improve validation): for every training seed, D0 on map1 (Cases 1 and 2) and on
 map3 (Case 3) and every other built-in driver on map1 -- D1-D3 (the preview follower) and D4-D9 (the two-point,
 intermittent and optimal-preview families, ``ReproduceConfig.family_drivers``) -- each with ``rounds`` rounds of
@@ -30,8 +30,8 @@ from neurodob.experiments.reproduce.closed_loop.jobs import (DriveJob, LearnJob,
                                                              learn_job, ours_drivers, seeded_test_roads, stability_job)
 from neurodob.experiments.reproduce.closed_loop.report import (LABEL, closed_loop_figure, discussion,  # noqa: F401
                                                                report_lines, targets)
-from neurodob.experiments.reproduce.closed_loop.section import closed_loop_section, learn_stage  # noqa: F401
+from neurodob.experiments.reproduce.closed_loop.section import closed_loop_section, learn_jobs, learn_stage  # noqa: F401
 
 __all__ = ["LearnJob", "DriveJob", "StabilityJob", "learn_job", "drive_job", "stability_job", "ours_drivers",
-           "seeded_test_roads", "learn_stage", "closed_loop_section", "report_lines", "targets", "discussion",
+           "seeded_test_roads", "learn_jobs", "learn_stage", "closed_loop_section", "report_lines", "targets", "discussion",
            "closed_loop_figure", "LABEL"]

@@ -9,11 +9,17 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["LearnJob", "DriveJob", "StabilityJob", "learn_job", "drive_job", "stability_job", "ours_drivers",
-           "seeded_test_roads", "REPRO_RECIPES"]
+           "seeded_test_roads", "REPRO_RECIPES", "PERTURB_RAD"]
 
 # the candidates the reproduction's learner chooses between (the (64, 64) MLP candidate of `neurodob learn`
 # costs about a minute per model on two cores; tools/driver_families.py runs all three)
 REPRO_RECIPES = ("linear", "linear-history")
+# the perturbation floor: each driver's noise-free drive against the same drive with this much band-limited noise
+# added at the wheel -- 0.1 mrad (1 Hz), a fifth of the production steering sensor's resolution (0.5 mrad) and
+# a twentieth of the motor noise of the noisy built-in drivers (1.5-2 mrad): how far an imperceptible difference
+# moves the drive. A driver whose drive moves that far is unpredictable to that precision by any model.
+PERTURB_RAD = 1e-4
+PERTURB_BANDWIDTH_HZ = 1.0
 
 
 @dataclass(frozen=True)
@@ -33,7 +39,8 @@ class LearnJob:
 @dataclass(frozen=True)
 class DriveJob:
     """One closed-loop drive of ``road``: ``kind`` is ``model`` (``model`` a checkpoint), ``driver``
-    (``driver``'s drive; ``quiet``: with its noise off), or a registry controller name (``lqr``, ``lqr-ff``)."""
+    (``driver``'s drive; ``quiet``: with its noise off; ``perturb_rad``: plus a perturbation at the wheel,
+    :class:`~neurodob.sim.aggregation.NoisyDriver`, seeded by ``seed``), or a registry controller name (``lqr``, ``lqr-ff``)."""
 
     road: str
     plant: str
@@ -44,6 +51,7 @@ class DriveJob:
     driver: str | None = None
     quiet: bool = False
     sensors: str | None = None
+    perturb_rad: float = 0.0   # ``driver`` only: band-limited noise of this std [rad] (1 Hz) added at the wheel
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,11 @@ def drive_job(job: DriveJob) -> dict:
     if job.kind == "driver":
         ctrl = make_driver(load_driver(job.driver), cfg)
         ctrl = ctrl.quiet() if job.quiet else ctrl
+        if job.perturb_rad > 0.0:
+            from neurodob.sim.aggregation import NoisyDriver
+
+            ctrl = NoisyDriver(ctrl, job.perturb_rad, PERTURB_BANDWIDTH_HZ, cfg.simulation.control_timestep_s,
+                                sync=False)
     else:
         ctrl = make_controller("neurodob" if job.kind == "model" else job.kind, plant=cfg, model=job.model)
     traj = rollout(ctrl, plant=plant, duration_s=job.duration_s, seed=job.seed, record_qpos=False,

@@ -11,7 +11,7 @@ from neurodob.experiments.reproduce.closed_loop.section import OURS as _OURS, PA
 
 __all__ = ["targets", "report_lines", "discussion", "closed_loop_figure", "LABEL"]
 
-LABEL = {_OURS: "ours (linear least-squares law chosen on validation, synchronised DAgger)", _PAPER: "paper's recipe"}
+LABEL = {_OURS: "ours (recipe chosen per driver on validation, synchronised DAgger)", _PAPER: "paper's recipe"}
 
 
 def _f(x, d=4) -> str:
@@ -28,6 +28,11 @@ def _met(ok: bool | None) -> str:
     return "n/a" if ok is None else ("**met**" if ok else "**not met**")
 
 
+def _pfloor(pd: dict) -> float | None:
+    """The driver's perturbation floor [m] (mean over seeds; None in metrics made before it existed)."""
+    return (pd.get("perturbation_floor") or {}).get("mean")
+
+
 def targets(m: dict) -> list[dict]:
     """The issue's targets: ``{"target", "value", "met"}`` each, from the metrics."""
     cl = m["closed_loop"]
@@ -39,7 +44,8 @@ def targets(m: dict) -> list[dict]:
         lim = max(3.0 * pd["floor"]["mean"], 0.2 * pd["lqr"]["mean"])
         out.append({"target": f"{d} ({pd['family']}): distance to the driver on {cl['test_road']} <= max(3 x its noise floor, "
                               f"0.2 x LQR's) = {lim:.4f} m",
-                    "value": f"{_ms(pd['ours'])} m (floor {pd['floor']['mean']:.4f} m, LQR {pd['lqr']['mean']:.4f} m)",
+                    "value": f"{_ms(pd['ours'])} m (floor {pd['floor']['mean']:.4f} m, perturbation floor "
+                             f"{_f(_pfloor(pd))} m, LQR {pd['lqr']['mean']:.4f} m)",
                     "met": pd["ours"]["mean"] <= lim})
         lim_ey = pd["driver_max_abs_e_y"]["max"] + 0.2
         out.append({"target": f"{d}: max |e_y| <= the driver's own max + 0.2 m = {lim_ey:.3f} m, never leaving the road",
@@ -82,8 +88,10 @@ def targets(m: dict) -> list[dict]:
         out.append({"target": f"{case}, D0: ours within 10 % of LQR+FF+DOB or better",
                     "value": f"{ours:.4f} m vs {base:.4f} m ({100 * (ours - base) / base:+.0f} %)", "met": ours <= 1.1 * base})
     if m.get("wall_time_s") is not None:
-        out.append({"target": "neurodob reproduce takes <= 10 min", "value": f"{m['wall_time_s']:.0f} s on this machine "
-                    f"(this section {cl['timing_s']['wall']:.0f} s)", "met": m["wall_time_s"] <= 600})
+        ends = m.get("stage_end_s") or {}
+        stages = ", ".join(f"{k} by {v:.0f} s" for k, v in ends.items())
+        out.append({"target": "neurodob reproduce takes <= 10 min", "value": f"{m['wall_time_s']:.0f} s on this machine"
+                    + (f" (stages ended: {stages})" if stages else ""), "met": m["wall_time_s"] <= 600})
     return out
 
 
@@ -138,15 +146,18 @@ def report_lines(m: dict) -> list[str]:
           f"the same distance on {len(tests)} seeded road(s) of {te}'s family ({', '.join(tests)}; "
           f"{_f(cl['test_road_duration_s'], 0)} s each), never seen by the learner; the paper's recipe is run for "
           f"{', '.join(P)} only.", "",
+          f"The perturbation floor: the driver's noise-free drive with {1e3 * cl.get('perturbation_rad', 0.0):.1f} mrad "
+          "of 1 Hz noise added at the wheel (a fifth of the production steering sensor's resolution) against the same "
+          "drive without it; a model cannot be expected closer to a driver than an imperceptible difference moves it.", "",
           "| driver | family | ours: distance to the driver [m] | paper's recipe [m] | plain LQR [m] | driver's noisy drive (floor) [m] | "
-          "ours: max abs e_y [m] (driver's) | ours: power above 2 Hz | ours: steer rate / driver's | "
+          "perturbation floor [m] | ours: max abs e_y [m] (driver's) | ours: power above 2 Hz | ours: steer rate / driver's | "
           "seeded test roads: ours / LQR [m] |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in D:
         pd = cl["per_driver"][d]
         paper = _f(pd["paper"]["rmse_e_y_vs_driver_m"]) if pd["paper"] else "n/a"
         L.append(f"| {d} | {pd['family']} | {_ms(pd['ours'])} | {paper} | {_ms(pd['lqr'])} | "
-                 f"{_ms(pd['floor'])} | {pd['max_abs_e_y']['max']:.3f} ({pd['driver_max_abs_e_y']['max']:.3f}) | "
+                 f"{_ms(pd['floor'])} | {_f(_pfloor(pd))} | {pd['max_abs_e_y']['max']:.3f} ({pd['driver_max_abs_e_y']['max']:.3f}) | "
                  f"{pd['hf']['max']:.1e} | "
                  f"{pd['rate']['mean'] / pd['rate_driver']['mean']:.2f} (noise-free: {pd['rate']['mean'] / pd['rate_driver_quiet']['mean']:.2f}) | "
                  f"{_ms(pd['test_roads'])} / {_ms(pd['lqr_test_roads'])} |")
@@ -194,6 +205,14 @@ def discussion(m: dict) -> list[str]:
     if tgt:
         out.append(f"- The distance target (max(3 x the driver's noise floor, 0.2 x LQR's distance)) is met for "
                    f"{len(tgt) - len(missed)} of {len(tgt)} drivers" + (f"; missed for {', '.join(missed)}." if missed else "."))
+        lim = {d: max(3.0 * cl["per_driver"][d]["floor"]["mean"], 0.2 * cl["per_driver"][d]["lqr"]["mean"]) for d in D}
+        beyond = [d for d in D if d != m["config"]["driver"] and _pfloor(cl["per_driver"][d]) is not None
+                  and _pfloor(cl["per_driver"][d]) > lim[d]]
+        if beyond:
+            out.append(f"- For {', '.join(beyond)} the perturbation floor exceeds the target ("
+                       + ", ".join(f"{d} {_pfloor(cl['per_driver'][d]):.4f} m against {lim[d]:.4f} m" for d in beyond)
+                       + f"): {1e3 * cl['perturbation_rad']:.1f} mrad at the wheel moves the driver's own drive further than "
+                       "the target allows, so no model short of the driver itself can be held to it.")
     if cl["test_roads"]:
         ratio_t = {d: cl["per_driver"][d]["test_roads"]["mean"] / cl["per_driver"][d]["lqr_test_roads"]["mean"] for d in D
                    if cl["per_driver"][d]["lqr_test_roads"]["mean"]}

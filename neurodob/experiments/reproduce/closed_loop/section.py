@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from neurodob import signals as S
-from neurodob.experiments.reproduce.closed_loop.jobs import (DriveJob, LearnJob, StabilityJob, state_ranges, drive_job,
-                                                             learn_job, ours_drivers, seeded_test_roads, stability_job)
+from neurodob.experiments.reproduce.closed_loop.jobs import (PERTURB_RAD, DriveJob, LearnJob, StabilityJob, state_ranges,
+                                                             drive_job, learn_job, ours_drivers, seeded_test_roads,
+                                                             stability_job)
 
-__all__ = ["learn_stage", "closed_loop_section", "OURS", "PAPER"]
+__all__ = ["learn_jobs", "learn_stage", "closed_loop_section", "OURS", "PAPER"]
 
 OURS = "ours"
 PAPER = "paper"
@@ -28,7 +29,8 @@ def summary_stats(v) -> dict:
             "max": float(np.max(v)), "values": [float(x) for x in v]}
 
 
-def _cpu() -> float:
+def cpu_time_s() -> float:
+    """CPU time [s] of this process and its finished children (user + system)."""
     import resource
 
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -39,18 +41,24 @@ def _rounds(c) -> int:
     return 2 if c.quick else 3
 
 
-def learn_stage(c, seeds: list, workers=None, progress: bool = True, out: Path | None = None) -> dict:
-    """Our models: ``learn`` for every driver on the personal training road and for the case driver on
-    map3, every seed; returns ``{(driver, road, seed): record}`` (its wall and CPU time under ``"timing_s"``)."""
-    from neurodob.experiments.parallel import parallel_map
-
-    t0, c0 = time.perf_counter(), _cpu()
-    out = Path(out or ".")
+def learn_jobs(c, seeds: list, out: Path) -> tuple[list, list]:
+    """Our models' jobs: ``learn`` for every driver on the personal training road and for the case driver on
+    map3, every seed; returns ``(keys, jobs)``, keys ``(driver, road, seed)``."""
     keys = [(d, c.personal_train_road, s) for s in seeds for d in ours_drivers(c)] + [(c.driver, "map3", s) for s in seeds]
     jobs = [LearnJob(driver=d, road=r, plant=c.plant, seed=s, rounds=_rounds(c), duration_s=c.collect_duration_s,
-                     out=str(out / "models" / f"ours_{r}_{d}_s{s}.pt"), sensors=c.sensors) for d, r, s in keys]
+                     out=str(Path(out) / "models" / f"ours_{r}_{d}_s{s}.pt"), sensors=c.sensors) for d, r, s in keys]
+    return keys, jobs
+
+
+def learn_stage(c, seeds: list, workers=None, progress: bool = True, out: Path | None = None) -> dict:
+    """Our models (:func:`learn_jobs`) on their own pool; returns ``{(driver, road, seed): record}`` (its wall and
+    CPU time under ``"timing_s"``). The reproduction runs these jobs in one pool stage with the paper's training."""
+    from neurodob.experiments.parallel import parallel_map
+
+    t0, c0 = time.perf_counter(), cpu_time_s()
+    keys, jobs = learn_jobs(c, seeds, Path(out or "."))
     learned = dict(zip(keys, parallel_map(learn_job, jobs, workers, "learn", progress)))
-    learned["timing_s"] = {"wall": time.perf_counter() - t0, "cpu": _cpu() - c0}
+    learned["timing_s"] = {"wall": time.perf_counter() - t0, "cpu": cpu_time_s() - c0}
     return learned
 
 
@@ -89,7 +97,7 @@ class _Run:
         return self.run(**kw)["trajectory"]
 
     def quiet(self, road: str, s: int, d: str):
-        return self.traj(road=road, seed=s, kind="driver", driver=d, quiet=True)
+        return self.traj(road=road, seed=s, kind="driver", driver=d, quiet=True, perturb_rad=0.0)
 
 
 def _drive_jobs(r: _Run) -> list:
@@ -102,6 +110,7 @@ def _drive_jobs(r: _Run) -> list:
             jobs.append(drive(te, c.plant, s, c.eval_duration_s, "model", model=r.ours(d, s), driver=d))
             jobs.append(drive(te, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=True))
             jobs.append(drive(te, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=False))
+            jobs.append(drive(te, c.plant, s, c.eval_duration_s, "driver", driver=d, quiet=True, perturb_rad=PERTURB_RAD))
             if s == r.seeds[0] and d in r.paper_personal:
                 jobs.append(drive(te, c.plant, s, c.eval_duration_s, "model", model=r.paper_personal[d], driver=d))
             for tr in r.test_roads:
@@ -155,15 +164,18 @@ def _per_driver(r: _Run, personalisation: dict) -> dict:
     out = {}
     for d in r.D:
         rows = {k: [] for k in ("ours", "lqr", "floor", "noisy", "rate", "rate_driver", "rate_driver_quiet", "max_abs_e_y",
-                                "hf", "rmse_e_y", "driver_max_abs_e_y", "test_roads", "lqr_test_roads")}
+                                "hf", "rmse_e_y", "driver_max_abs_e_y", "test_roads", "lqr_test_roads",
+                                "perturbation_floor")}
         for s in r.seeds:
             mine = r.run(road=te, seed=s, kind="model", model=r.ours(d, s))
-            q = r.run(road=te, seed=s, kind="driver", driver=d, quiet=True)
+            q = r.run(road=te, seed=s, kind="driver", driver=d, quiet=True, perturb_rad=0.0)
             n = r.run(road=te, seed=s, kind="driver", driver=d, quiet=False)
+            pt = r.run(road=te, seed=s, kind="driver", driver=d, quiet=True, perturb_rad=PERTURB_RAD)
             rows["ours"].append(distance(mine["trajectory"], q["trajectory"])[0])
             rows["noisy"].append(distance(mine["trajectory"], n["trajectory"])[0])
             rows["lqr"].append(distance(r.traj(road=te, seed=s, kind="lqr"), q["trajectory"])[0])
             rows["floor"].append(distance(n["trajectory"], q["trajectory"])[0])
+            rows["perturbation_floor"].append(distance(pt["trajectory"], q["trajectory"])[0])
             rows["rate"].append(mine["metrics"]["rms_steer_rate_radps"])
             rows["rate_driver"].append(n["metrics"]["rms_steer_rate_radps"])
             rows["rate_driver_quiet"].append(q["metrics"]["rms_steer_rate_radps"])
@@ -257,7 +269,7 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
     """
     from neurodob.experiments.parallel import parallel_map
 
-    t0, c0 = time.perf_counter(), _cpu()
+    t0, c0 = time.perf_counter(), cpu_time_s()
     r = _Run(c, list(seeds), list(ours_drivers(c)), list(c.drivers), learned, models,
              {d: personal_models[d]["path"] for d in c.drivers}, seeded_test_roads(c, out or Path(".")))
     r.drives = parallel_map(drive_job, _drive_jobs(r), workers, "drive", progress)
@@ -266,9 +278,9 @@ def closed_loop_section(c, paths: dict, models: dict, personal_models: dict, see
     return {"closed_loop": {
         "drivers": r.D, "paper_drivers": r.P, "train_road": c.personal_train_road, "test_road": c.personal_test_road,
         "rounds": _rounds(c), "seeds": r.seeds, "test_roads": [Path(t).stem for t in r.test_roads],
-        "test_road_duration_s": c.closed_loop_test_road_duration_s,
+        "test_road_duration_s": c.closed_loop_test_road_duration_s, "perturbation_rad": PERTURB_RAD,
         "personalisation": personalisation, "per_driver": _per_driver(r, personalisation), "cases": _cases(r, paths),
         "stability": {PAPER: dict(zip(r.P, stab[:len(r.P)])), OURS: dict(zip(r.P, stab[len(r.P):]))},
         "series": _series(r), **_rounds_tables(r),
         "timing_s": {"wall": time.perf_counter() - t0 + learned["timing_s"]["wall"],
-                     "cpu": _cpu() - c0 + learned["timing_s"]["cpu"], "learn_wall": learned["timing_s"]["wall"]}}}
+                     "cpu": cpu_time_s() - c0 + learned["timing_s"]["cpu"], "learn_wall": learned["timing_s"]["wall"]}}}
