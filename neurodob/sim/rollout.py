@@ -140,6 +140,11 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
             preview_m: float | None = None, sensors=None, kernel: bool | None = None) -> Trajectory:
     """Drive ``controller`` on ``road`` and return the :class:`Trajectory`.
 
+    The run ends (``info["termination"]``, a :class:`~neurodob.sim.termination.Termination`) when the car leaves
+    its lane (``left_lane``: :func:`~neurodob.sim.termination.left_lane`, the dm_control task's rule), at the end
+    of the road (``end_of_road``), or after ``duration_s`` (``time_limit``); the state that left the lane is
+    not logged (every ``obs`` row is one the controller acted on).
+
     Parameters
     ----------
     controller : object with ``reset(road, seed)`` and ``step(obs) -> steer [rad]``; when its
@@ -165,11 +170,6 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
         (the reference); True: compiled, or :class:`InputError` saying why not. Both give the same trajectory
         (tests/test_kernel.py); ``info["step_kernel"]`` says which ran (``compiled`` or ``python``), and
         ``$NEURODOB_KERNEL=0`` sends every run to the Python loop.
-
-    The run ends (``info["termination"]``, a :class:`~neurodob.sim.termination.Termination`) when the car leaves
-    its lane (``left_lane``: :func:`~neurodob.sim.termination.left_lane`, the dm_control task's rule), at the end
-    of the road (``end_of_road``), or after ``duration_s`` (``time_limit``); the state that left the lane is
-    not logged (every ``obs`` row is one the controller acted on).
     """
     require_type(plant, (Plant, PlantConfig), "rollout(plant)",
                  "pass a Plant or a PlantConfig (neurodob.vehicle.plant_config.load_plant(name))")
