@@ -34,14 +34,14 @@ Cost: the whole step (prediction, updates, any re-run and the prediction to now)
 through the sensors is one call from Python). :class:`neurodob.sensing.reference.ReferenceKalmanFilter` is the
 same filter in plain numpy, kept as the reference the compiled one is tested against (to 1e-12).
 
-Storage (one run's state, no allocation per step): ``kb`` (float, ``M + 6`` rows of :data:`KB_WIDTH`): rows
-``0 .. M-1`` are the ring of the last ``M`` control steps (the prior ``x`` and ``P`` at that step, the steering
-input, the speed, the gyro sample and the camera frame fused there); row ``M`` the posterior at the fusion time,
-row ``M + 1`` the estimate now, row ``M + 2`` the constants (``Q``, the camera's and the gyro's noise variances),
-rows ``M + 3 ..`` scratch. ``ki`` (int, ``M + 1`` rows): per ring step the tag of its prior, its model row, the tags
-of its gyro sample and camera frame; row ``M`` the fusion time, the first fusion time, the latency switch and the
-gyro delay. ``ftab`` (float, rows of ``[F | G]``, 6 x 7): the model per speed cell, ``cellmap`` (int) a speed cell's
-row of ``ftab`` (-1: not built yet).
+Storage (one run's state, no allocation per step): ``kb`` (float, ``M + 6`` slabs of 8 x 6: row 0 a state, rows
+1-6 its covariance, row 7 the step's inputs and measurements): slabs ``0 .. M-1`` are the ring of the last ``M``
+control steps (the prior at that step; the steering input, the speed, the gyro sample and the camera frame fused
+there); slab ``M`` the posterior at the fusion time, ``M + 1`` the estimate now, ``M + 2`` the constants (row 0 the
+camera's and the gyro's noise variances, rows 1-6 ``Q``), ``M + 3 ..`` scratch. ``ki`` (int, ``M + 1`` rows): per
+ring step the tag of its prior, its model row, the tags of its gyro sample and camera frame; row ``M`` the fusion
+time, the first fusion time, the latency switch and the gyro delay. ``ftab`` (float, rows of ``[F | G]``, 6 x 7):
+the model per speed cell, ``cellmap`` (int) a speed cell's row of ``ftab`` (-1: not built yet).
 """
 from __future__ import annotations
 
@@ -111,8 +111,9 @@ def process_noise(kalman, dt_s: float, a_b: float, bias_std_radps: float) -> np.
 
 
 # --- the layout of the buffers (module docstring) -----------------------------------------------------------------
-KB_WIDTH = 48
-_X, _P, _U, _V, _IMU_Z, _CAM_Z = 0, 6, 42, 43, 44, 45          # columns of kb
+KB_SLAB = (8, N_STATE)
+_AUX = 7                                                      # row of a slab: the step's inputs and measurements
+_U, _V, _IMU_Z, _CAM_Z = 0, 1, 2, 3                           # its columns
 _ROW_POST, _ROW_NOW, _ROW_CONST, _ROW_W1, _ROW_W2, _ROW_WT = range(6)   # rows of kb after the ring (+ M)
 KB_EXTRA = 6
 _PTAG, _CELL, _IMU_TAG, _CAM_TAG = range(4)                   # columns of ki
@@ -120,7 +121,7 @@ _F, _F0, _COMP, _DIMU = range(4)                              # ki[M]
 _NONE = -(1 << 62)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _predict(x, P, FG, u, Q, xo, Po, T):
     """xo = F x + G u, Po = F P F' + Q with FG = [F | G] (6 x 7); T is scratch (xo, Po, T may not alias x, P).
 
@@ -158,7 +159,7 @@ def _predict(x, P, FG, u, Q, xo, Po, T):
             Po[j, i] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_imu(x, P, v, z, r, ph):
     """Scalar update with h = [0, 0, 0, 1, v, 1] (gyro: e_psi_dot + V kappa + bias), in place (ph: scratch)."""
     n = x.shape[0]
@@ -175,7 +176,7 @@ def _update_imu(x, P, v, z, r, ph):
             P[i, j] -= ph[i] * ph[j] / s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_scalar(x, P, i, z, r, k):
     """Update with a measurement of state ``i`` (noise variance r), in place (k: scratch)."""
     n = x.shape[0]
@@ -201,29 +202,28 @@ def _update_scalar(x, P, i, z, r, k):
             P[a, b] += r * k[a] * k[b]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fuse(j, M, x, P, kb, ki, scratch):
     """The measurements fused at step ``j``: the camera frame (e_y, e_psi, kappa = states 0, 2, 4, diagonal noise,
     three sequential scalar updates: the joint update's result for a diagonal R, and positive at any R), then the
     gyro sample."""
     s = j % M
-    c = kb[M + _ROW_CONST]
+    c = kb[M + _ROW_CONST, 0]
+    aux = kb[s, _AUX]
     if ki[s, _CAM_TAG] == j:
-        _update_scalar(x, P, 0, kb[s, _CAM_Z], c[0], scratch)
-        _update_scalar(x, P, 2, kb[s, _CAM_Z + 1], c[1], scratch)
-        _update_scalar(x, P, 4, kb[s, _CAM_Z + 2], c[2], scratch)
+        _update_scalar(x, P, 0, aux[_CAM_Z], c[0], scratch)
+        _update_scalar(x, P, 2, aux[_CAM_Z + 1], c[1], scratch)
+        _update_scalar(x, P, 4, aux[_CAM_Z + 2], c[2], scratch)
     if ki[s, _IMU_TAG] == j:
-        _update_imu(x, P, kb[s, _V], kb[s, _IMU_Z], c[3], scratch)
+        _update_imu(x, P, aux[_V], aux[_IMU_Z], c[3], scratch)
 
 
-@njit(cache=True)
-def _store_prior(j, M, x, P, kb, ki):
-    s = j % M
-    for a in range(6):
-        kb[s, _X + a] = x[a]
+@njit(cache=True, inline="always")
+def _copy_slab(src, dst):
+    """The state and covariance (rows 0-6) of slab ``src`` into ``dst``."""
+    for a in range(7):
         for b in range(6):
-            kb[s, _P + 6 * a + b] = P[a, b]
-    ki[s, _PTAG] = j
+            dst[a, b] = src[a, b]
 
 
 @njit(cache=True)
@@ -231,19 +231,19 @@ def filter_advance(k, u, v, row, has_imu, imu, has_cam, cam_step, z0, z1, z2, kb
     """One filter step (:meth:`LaneKalmanFilter.step`) on the buffers of the module docstring: the steering ``u``
     [rad] and speed ``v`` [m/s] measured at ``k`` (model row ``row`` of ``ftab``), the gyro sample ``imu`` [rad/s]
     delivered at ``k`` when ``has_imu``, the camera frame ``(z0, z1, z2)`` captured at ``cam_step`` when
-    ``has_cam``. Afterwards row ``M + 1`` of ``kb`` holds the estimate at ``k``."""
+    ``has_cam``. Afterwards slab ``M + 1`` of ``kb`` holds the estimate at ``k``."""
     M = kb.shape[0] - KB_EXTRA
     f_old = ki[M, _F]
     f0 = ki[M, _F0]
     s = k % M
-    kb[s, _U] = u
-    kb[s, _V] = v
+    kb[s, _AUX, _U] = u
+    kb[s, _AUX, _V] = v
     ki[s, _CELL] = row
     f_new = k - ki[M, _DIMU]
     if has_imu:
         i = f_new % M
         ki[i, _IMU_TAG] = f_new
-        kb[i, _IMU_Z] = imu
+        kb[i, _AUX, _IMU_Z] = imu
     replay = _NONE
     if has_cam:
         c = cam_step if ki[M, _COMP] != 0 else f_new
@@ -253,58 +253,54 @@ def filter_advance(k, u, v, row, has_imu, imu, has_cam, cam_step, z0, z1, z2, kb
             c = f_new - M + 2
         i = c % M
         ki[i, _CAM_TAG] = c
-        kb[i, _CAM_Z] = z0
-        kb[i, _CAM_Z + 1] = z1
-        kb[i, _CAM_Z + 2] = z2
+        kb[i, _AUX, _CAM_Z] = z0
+        kb[i, _AUX, _CAM_Z + 1] = z1
+        kb[i, _AUX, _CAM_Z + 2] = z2
         if c <= f_old:
             replay = c
-    Q = kb[M + _ROW_CONST, _P:_P + 36].reshape((6, 6))
-    xf = kb[M + _ROW_POST, _X:_X + 6]
-    Pf = kb[M + _ROW_POST, _P:_P + 36].reshape((6, 6))
-    x = kb[M + _ROW_W1, _X:_X + 6]
-    P = kb[M + _ROW_W1, _P:_P + 36].reshape((6, 6))
-    xn = kb[M + _ROW_W2, _X:_X + 6]
-    Pn = kb[M + _ROW_W2, _P:_P + 36].reshape((6, 6))
-    T = kb[M + _ROW_WT, _P:_P + 36].reshape((6, 6))
-    scratch = kb[M + _ROW_WT, _X:_X + 6]
+    Q = kb[M + _ROW_CONST, 1:7]
+    post = kb[M + _ROW_POST]
+    xf = post[0]
+    Pf = post[1:7]
+    w = kb[M + _ROW_W1]
+    x = w[0]
+    P = w[1:7]
+    w2 = kb[M + _ROW_W2]
+    xn = w2[0]
+    Pn = w2[1:7]
+    T = kb[M + _ROW_WT, 1:7]
+    scratch = kb[M + _ROW_WT, 0]
     j = _NONE
     if replay > _NONE:
         j = replay
-        s = j % M
-        for a in range(6):
-            x[a] = kb[s, _X + a]
-            for b in range(6):
-                P[a, b] = kb[s, _P + 6 * a + b]
+        _copy_slab(kb[j % M], w)
     elif f_new > f_old:
         s = f_old % M
-        _predict(xf, Pf, ftab[ki[s, _CELL]], kb[s, _U], Q, x, P, T)
+        _predict(xf, Pf, ftab[ki[s, _CELL]], kb[s, _AUX, _U], Q, x, P, T)
         j = f_new
-        _store_prior(j, M, x, P, kb, ki)
+        _copy_slab(w, kb[j % M])
+        ki[j % M, _PTAG] = j
     if j > _NONE:
         while True:
             _fuse(j, M, x, P, kb, ki, scratch)
             if j >= f_new:
                 break
             s = j % M
-            _predict(x, P, ftab[ki[s, _CELL]], kb[s, _U], Q, xn, Pn, T)
-            x[:] = xn
-            P[:, :] = Pn
             j += 1
-            _store_prior(j, M, x, P, kb, ki)
-        xf[:] = x
-        Pf[:, :] = P
-    x[:] = xf
-    P[:, :] = Pf
-    for j in range(f_new, k):       # from the fusion time to now with the logged inputs
+            nxt = kb[j % M]          # the prior at j + 1 is predicted into its ring slab, then copied to fuse
+            _predict(x, P, ftab[ki[s, _CELL]], kb[s, _AUX, _U], Q, nxt[0], nxt[1:7], T)
+            ki[j % M, _PTAG] = j
+            _copy_slab(nxt, w)
+        _copy_slab(w, post)
+    src = post
+    flip = 0
+    for j in range(f_new, k):       # from the fusion time to now with the logged inputs (w and w2 in turn)
         s = j % M
-        _predict(x, P, ftab[ki[s, _CELL]], kb[s, _U], Q, xn, Pn, T)
-        x[:] = xn
-        P[:, :] = Pn
-    now = kb[M + _ROW_NOW]
-    for a in range(6):
-        now[_X + a] = x[a]
-        for b in range(6):
-            now[_P + 6 * a + b] = P[a, b]
+        dst = w if flip == 0 else w2
+        _predict(src[0], src[1:7], ftab[ki[s, _CELL]], kb[s, _AUX, _U], Q, dst[0], dst[1:7], T)
+        src = dst
+        flip = 1 - flip
+    _copy_slab(src, kb[M + _ROW_NOW])
     ki[M, _F] = f_new
 
 
@@ -341,20 +337,32 @@ class LaneKalmanFilter:
         self.d_imu = int(imu_delay_steps)
         self.M = M = max(self.d_cam, self.d_imu) + 3     # ring length: the oldest step a delayed frame can need
         self._grid = kalman.speed_grid_mps
-        self.kb = np.zeros((M + KB_EXTRA, KB_WIDTH))
+        self.kb = np.zeros((M + KB_EXTRA, *KB_SLAB))
         self.ki = np.zeros((M + 1, 4), np.int64)
         const = self.kb[M + _ROW_CONST]
-        const[_P:_P + 36] = self.Q.ravel()
-        const[0:3] = np.diag(self.R_cam)
-        const[3] = self.R_r
+        const[1:7] = self.Q
+        const[0, 0:3] = np.diag(self.R_cam)
+        const[0, 3] = self.R_r
         self.ki[M, _COMP] = int(self.compensate)
         self.ki[M, _DIMU] = self.d_imu
         self.ftab = np.zeros((4, N_STATE, N_STATE + 1))
         self._n_rows = 0
         self.cellmap = np.full(0, -1, np.int64)
-        self.x = self.kb[M + _ROW_NOW, _X:_X + 6]       # views: the estimate at "now" (predicted from the fusion time)
-        self.P = self.kb[M + _ROW_NOW, _P:_P + 36].reshape(6, 6)
+        self.x = self.kb[M + _ROW_NOW, 0]       # views: the estimate at "now" (predicted from the fusion time)
+        self.P = self.kb[M + _ROW_NOW, 1:7]
         self.P[:, :] = np.eye(N_STATE)
+
+    def adopt_buffers(self, kb: np.ndarray, ki: np.ndarray) -> None:
+        """Keep the state in ``kb`` and ``ki`` (arrays of :attr:`kb`'s and :attr:`ki`'s shapes, e.g. views into a
+        caller's larger buffers) from now on; their content is copied over."""
+        if kb.shape != self.kb.shape or ki.shape != self.ki.shape:
+            raise ValueError(f"LaneKalmanFilter.adopt_buffers: shapes {kb.shape}, {ki.shape}; "
+                             f"need {self.kb.shape}, {self.ki.shape}")
+        kb[...] = self.kb
+        ki[...] = self.ki
+        self.kb, self.ki = kb, ki
+        self.x = kb[self.M + _ROW_NOW, 0]
+        self.P = kb[self.M + _ROW_NOW, 1:7]
 
     def cell(self, v: float) -> int:
         """The speed cell of measured speed ``v`` [m/s] (the model is held at :data:`MIN_MODEL_SPEED_MPS` below it)."""
@@ -399,17 +407,17 @@ class LaneKalmanFilter:
         f = -self.d_imu                     # fusion time: the newest step whose gyro sample is in
         ki[M, _F] = ki[M, _F0] = f
         ki[:M, _PTAG] = ki[:M, _IMU_TAG] = ki[:M, _CAM_TAG] = _NONE
-        kb[:M, _U] = u0
-        kb[:M, _V] = v0
+        kb[:M, _AUX, _U] = u0
+        kb[:M, _AUX, _V] = v0
         ki[:M, _CELL] = self._cell_of(v0)
         post = kb[M + _ROW_POST]
-        post[_X:_X + 6] = x0
-        post[_P:_P + 36] = np.asarray(P0, dtype=float).ravel()
+        post[0] = x0
+        post[1:7] = P0
         j = f % M
-        kb[j, _X:_P + 36] = post[_X:_P + 36]
+        kb[j, :7] = post[:7]
         ki[j, _PTAG] = f
-        self.x[:] = post[_X:_X + 6]
-        self.P[:, :] = post[_P:_P + 36].reshape(6, 6)
+        self.x[:] = post[0]
+        self.P[:, :] = post[1:7]
 
     def step(self, k: int, u: float, v: float, imu, cam) -> None:
         """Advance to control step ``k``.

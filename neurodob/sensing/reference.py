@@ -19,6 +19,7 @@ from neurodob import signals as S
 from neurodob.seeding import seed_sequence
 from neurodob.sensing.config import SensorConfig, steps_of
 from neurodob.sensing.kalman import MIN_MODEL_SPEED_MPS, N_STATE, STD_FLOOR, process_noise, zoh_matrices
+from neurodob.sensing.sensors import _L_LOST, SensingLog
 from neurodob.vehicle.bicycle import BicycleModel
 
 __all__ = ["ReferenceKalmanFilter", "ReferenceSensors"]
@@ -137,9 +138,6 @@ class ReferenceSensors:
     ``reset``, ``step``, ``out``, ``log``, ``lane_lost``, ``frame_age_s``, ``dropouts``)."""
 
     def __init__(self, cfg: SensorConfig, model: BicycleModel, dt_s: float, preview_m: float):
-        from neurodob.sensing.sensors import SensingLog
-
-        self._log_class = SensingLog
         self.cfg = cfg
         self.dt_s = float(dt_s)
         self.preview_m = float(preview_m)
@@ -170,7 +168,7 @@ class ReferenceSensors:
         self._rows = self._rng.standard_normal((_BLOCK, 9)).tolist()
         self._row = 0
         self._curvature_ahead = curvature_ahead
-        self.log = self._log_class(log_steps, self.kalman) if log_steps > 0 else None
+        self.log = SensingLog(log_steps, self.kalman) if log_steps > 0 else None
         self.k = 0
         o = obs0.tolist()
         self.out[:] = obs0
@@ -330,7 +328,7 @@ class ReferenceSensors:
         if log is not None:
             log.e_y_measured_m[k] = ey
             log.e_y_seen_m[k] = out[S.E_Y]
-            log.lane_lost[k] = self.lane_lost
+            log.table[k, _L_LOST] = float(self.lane_lost)
             if self.kalman:
                 log.estimate[k] = self.filter.x
                 log.covariance[k] = self.filter.P

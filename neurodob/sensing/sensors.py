@@ -64,7 +64,7 @@ from numba import njit
 from neurodob import signals as S
 from neurodob.seeding import seed_sequence
 from neurodob.sensing.config import SensorConfig, steps_of
-from neurodob.sensing.kalman import (_ROW_NOW, _X, KB_EXTRA, MIN_MODEL_SPEED_MPS, N_STATE, LaneKalmanFilter,
+from neurodob.sensing.kalman import (_ROW_NOW, KB_EXTRA, KB_SLAB, MIN_MODEL_SPEED_MPS, N_STATE, LaneKalmanFilter,
                                      filter_advance)
 from neurodob.vehicle.bicycle import BicycleModel
 
@@ -78,22 +78,26 @@ _BLOCK = 256            # rows of standard normals drawn at once (any size gives
  _F_BSTD_EPSI, _F_A_CAM, _F_W_CAM, _F_STD_R, _F_BSTD_R, _F_A_IMU, _F_W_IMU, _F_STD_V, _F_RES, _F_GRID,
  _F_BEY, _F_BEPSI, _F_BR, _F_DROP_START, _F_DROP_END, _F_KP_RANGE, _F_HELD_EY, _F_HELD_EPSI, _F_HELD_K, _F_HELD_KP,
  _F_PREV_EY, _F_HELD_R, _F_FRAME_AGE) = range(32)
-_F_N = 32
+_F_OUT = 32             # the output vector (Sensors.out is this view)
+_F_N = _F_OUT + S.N_OBS
 _CQ_W = 4               # a camera frame in the delay line: e_y, e_psi, kappa, kappa_preview
 # --- ist: the int state (scalars, then the delay lines' steps) ----------------------------------------------------
 (_I_K, _I_CAM_DELAY, _I_IMU_DELAY, _I_HELD_STEP, _I_PREV_STEP, _I_PREV_VALID, _I_LOST, _I_CQ_HEAD, _I_CQ_N,
- _I_IQ_HEAD, _I_IQ_N, _I_KALMAN, _I_KP_PY, _I_BLOCK, _I_QC, _I_QI, _I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ) = range(20)
-_I_N = 20
+ _I_IQ_HEAD, _I_IQ_N, _I_KALMAN, _I_KP_PY, _I_BLOCK, _I_QC, _I_QI, _I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ, _I_F_KB,
+ _I_I_KI, _I_M) = range(23)
+_I_N = 23
 _CQ_IW = 3              # deliver step, capture step, valid (0: captured inside a lane-lost episode)
 # --- the log: one float row per step (and the lane-lost flag apart) -----------------------------------------------
-_L_MEAS, _L_SEEN, _L_EST, _L_COV, _L_TRUTH = 0, 1, 2, 8, 44
-_L_WIDTH_KALMAN, _L_WIDTH = 50, 2
+_L_MEAS, _L_SEEN, _L_LOST, _L_EST, _L_COV, _L_TRUTH = 0, 1, 2, 3, 9, 45
+_L_WIDTH_KALMAN, _L_WIDTH = 51, 3
 _NEED_NOISE, _NEED_CELL = 1, 2
 
 
 @njit(cache=True)
-def _sensors_step(obs, out, fs, ist, logf, logb, kb, ki, ftab, cellmap):
-    """One control step of :class:`Sensors` (not ideal): ``obs`` (true signals) in, ``out`` written. Returns 0,
+def _sensors_step(obs, fs, ist, logf, ftab, cellmap):
+    """One control step of :class:`Sensors` (not ideal): ``obs`` (true signals) in, the output vector (in ``fs``)
+    written; the Kalman filter's buffers are views into ``fs`` and ``ist`` (few arguments: each costs the call
+    about 0.1 us). Returns 0,
     :data:`_NEED_NOISE` (the step used the block's last noise row: refill it before the next step) or
     :data:`_NEED_CELL` (the measured speed's model is not built: nothing was changed, build it and call again)."""
     k = ist[_I_K]
@@ -113,6 +117,7 @@ def _sensors_step(obs, out, fs, ist, logf, logb, kb, ki, ftab, cellmap):
         if row < 0:
             return _NEED_CELL
     ist[_I_K] = k + 1
+    out = fs[_F_OUT:_F_OUT + S.N_OBS]
     dt = fs[_F_DT]
     t = k * dt
     # slowly varying biases (Gauss-Markov)
@@ -196,15 +201,30 @@ def _sensors_step(obs, out, fs, ist, logf, logb, kb, ki, ftab, cellmap):
     for i in range(out.shape[0]):
         out[i] = obs[i]
     if kalman:
+        M = ist[_I_M]
+        kb = fs[ist[_I_F_KB]:ist[_I_F_KB] + (M + KB_EXTRA) * 48].reshape((M + KB_EXTRA, 8, 6))
+        ki = ist[ist[_I_I_KI]:ist[_I_I_KI] + (M + 1) * 4].reshape((M + 1, 4))
         filter_advance(k, delta, v, row, imu_new, imu, new_frame, new_step, fs[_F_HELD_EY], fs[_F_HELD_EPSI],
                        fs[_F_HELD_K], kb, ki, ftab)
-        now = kb[kb.shape[0] - KB_EXTRA + _ROW_NOW]
-        out[S.E_Y] = now[_X]
-        out[S.E_Y_DOT] = now[_X + 1]
-        out[S.E_PSI] = now[_X + 2]
-        out[S.E_PSI_DOT] = now[_X + 3]
-        out[S.CURVATURE] = now[_X + 4]
-        out[S.YAW_RATE] = now[_X + 3] + v * now[_X + 4]
+        now = kb[M + _ROW_NOW]            # the estimate (row 0) and its covariance (rows 1-6)
+        x = now[0]
+        if k < logf.shape[0]:
+            lg = logf[k]
+            for a in range(7):
+                for b in range(6):
+                    lg[_L_EST + 6 * a + b] = now[a, b]
+            lg[_L_TRUTH] = obs[S.E_Y]
+            lg[_L_TRUTH + 1] = obs[S.E_Y_DOT]
+            lg[_L_TRUTH + 2] = obs[S.E_PSI]
+            lg[_L_TRUTH + 3] = obs[S.E_PSI_DOT]
+            lg[_L_TRUTH + 4] = obs[S.CURVATURE]
+            lg[_L_TRUTH + 5] = fs[_F_BR]
+        out[S.E_Y] = x[0]
+        out[S.E_Y_DOT] = x[1]
+        out[S.E_PSI] = x[2]
+        out[S.E_PSI_DOT] = x[3]
+        out[S.CURVATURE] = x[4]
+        out[S.YAW_RATE] = x[3] + v * x[4]
     else:
         held_step = ist[_I_HELD_STEP]
         prev_step = ist[_I_PREV_STEP]
@@ -221,38 +241,33 @@ def _sensors_step(obs, out, fs, ist, logf, logb, kb, ki, ftab, cellmap):
     out[S.CURVATURE_PREVIEW] = fs[_F_HELD_KP]
     out[S.SPEED] = v
     out[S.STEER_APPLIED] = delta
-    if k < logb.shape[0]:
+    if k < logf.shape[0]:
         lg = logf[k]
         lg[_L_MEAS] = ey
         lg[_L_SEEN] = out[S.E_Y]
-        logb[k] = ist[_I_LOST] != 0
-        if kalman:
-            now = kb[kb.shape[0] - KB_EXTRA + _ROW_NOW]
-            for i in range(36 + 6):
-                lg[_L_EST + i] = now[_X + i]
-            lg[_L_TRUTH] = obs[S.E_Y]
-            lg[_L_TRUTH + 1] = obs[S.E_Y_DOT]
-            lg[_L_TRUTH + 2] = obs[S.E_PSI]
-            lg[_L_TRUTH + 3] = obs[S.E_PSI_DOT]
-            lg[_L_TRUTH + 4] = obs[S.CURVATURE]
-            lg[_L_TRUTH + 5] = fs[_F_BR]
+        lg[_L_LOST] = 1.0 if ist[_I_LOST] != 0 else 0.0
     return _NEED_NOISE if k % B == B - 1 else 0
 
 
 class SensingLog:
     """Per-step record of one run (arrays of length ``steps``): what the camera delivered, what the controller
     read, the lane-lost flag, and, with the Kalman filter, its estimate, covariance and the truth of its states.
-    The float records are views into one (``steps``, 50) array the compiled step writes (:attr:`table`)."""
+    The records are views into one (``steps``, 51) float array the compiled step writes (:attr:`table`);
+    :attr:`lane_lost` is read from it."""
 
     def __init__(self, n: int, kalman: bool):
         self.table = np.zeros((n, _L_WIDTH_KALMAN if kalman else _L_WIDTH))
         self.e_y_measured_m = self.table[:, _L_MEAS]   # the held camera e_y
         self.e_y_seen_m = self.table[:, _L_SEEN]       # the e_y the controller read (estimate or held measurement)
-        self.lane_lost = np.zeros(n, bool)
         self.estimate = self.table[:, _L_EST:_L_EST + N_STATE] if kalman else None
         self.covariance = (self.table[:, _L_COV:_L_COV + N_STATE * N_STATE].reshape(n, N_STATE, N_STATE)
                            if kalman else None)
         self.truth = self.table[:, _L_TRUTH:_L_TRUTH + N_STATE] if kalman else None
+
+    @property
+    def lane_lost(self) -> np.ndarray:
+        """Per step: True while the lane was lost (a bool array, read from :attr:`table`)."""
+        return self.table[:, _L_LOST] != 0.0
 
     def arrays(self, k: int) -> dict:
         """The first ``k`` rows as a dict of arrays (names as the attributes)."""
@@ -291,7 +306,6 @@ class Sensors:
         self._imu_inc = 1.0 if i.rate_hz is None else min(1.0, i.rate_hz * dt_s)
         rng = c.range_m
         self._preview_beyond_range = rng is not None and self.preview_m > rng
-        self.out = np.zeros(S.N_OBS)
         self.log: SensingLog | None = None
         self.filter = None
         self.k = 0
@@ -307,13 +321,20 @@ class Sensors:
         qc, qi = self.cam_delay + 2, self.imu_delay + 2     # delay lines: at most delay + 1 entries in flight
         f_cq = _F_N + 9 * _BLOCK
         f_iq = f_cq + _CQ_W * qc
-        self._fs = fs = np.zeros(f_iq + qi)
-        self._ist = ist = np.zeros(_I_N + _CQ_IW * qc + qi, np.int64)
+        f_kb = f_iq + qi
+        i_ki = _I_N + _CQ_IW * qc + qi
+        M = self.filter.M if self.kalman else 0
+        n_kb, n_ki = ((M + KB_EXTRA) * KB_SLAB[0] * KB_SLAB[1], (M + 1) * 4) if self.kalman else (0, 0)
+        self._fs = fs = np.zeros(f_kb + n_kb)
+        self._ist = ist = np.zeros(i_ki + n_ki, np.int64)
+        self.out = fs[_F_OUT:_F_OUT + S.N_OBS]
         self._noise = fs[_F_N:f_cq].reshape(_BLOCK, 9)
         self._cq = fs[f_cq:f_iq].reshape(qc, _CQ_W)
-        self._iq = fs[f_iq:]
-        ist[[_I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ, _I_QC, _I_QI, _I_BLOCK]] = (f_cq, f_iq, _I_N, _I_N + _CQ_IW * qc,
-                                                                                qc, qi, _BLOCK)
+        self._iq = fs[f_iq:f_kb]
+        ist[[_I_F_CQ, _I_F_IQ, _I_I_CQ, _I_I_IQ, _I_QC, _I_QI, _I_BLOCK, _I_F_KB, _I_I_KI, _I_M]] = (
+            f_cq, f_iq, _I_N, _I_N + _CQ_IW * qc, qc, qi, _BLOCK, f_kb, i_ki, M)
+        if self.kalman:    # the filter's buffers become views into fs and ist: one compiled call sees them all
+            self.filter.adopt_buffers(fs[f_kb:].reshape(M + KB_EXTRA, *KB_SLAB), ist[i_ki:].reshape(M + 1, 4))
         ist[_I_CAM_DELAY], ist[_I_IMU_DELAY], ist[_I_KALMAN] = self.cam_delay, self.imu_delay, int(self.kalman)
         fs[[_F_DT, _F_CAM_INC, _F_IMU_INC, _F_STD_EY, _F_STD_EPSI, _F_STD_K, _F_BSTD_EY, _F_BSTD_EPSI, _F_STD_R,
             _F_BSTD_R, _F_STD_V, _F_RES, _F_GRID]] = (
@@ -321,6 +342,7 @@ class Sensors:
             c.curvature_noise_std_1pm, c.e_y_bias_std_m, c.e_psi_bias_std_rad, i.yaw_rate_noise_std_radps,
             i.yaw_rate_bias_radps, cfg.speed.noise_std_mps, cfg.steering.resolution_rad, cfg.kalman.speed_grid_mps)
         self._args = ()
+        self._drop_k = _NEVER
 
     # ----------------------------------------------------------------------------------------------------------
     @property
@@ -387,6 +409,7 @@ class Sensors:
             self._drop_end = self._drop_start + self._drop_rng.exponential(c.dropout_mean_duration_s)
             self.dropouts.append((self._drop_start, self._drop_end - self._drop_start))
         fs[_F_DROP_START], fs[_F_DROP_END] = self._drop_start, self._drop_end
+        self._drop_k = self._first_step_at(self._drop_end)
         # the curvature at the range, asked of the road at each capture (Python: the road's own function)
         self._kp_py = self._preview_beyond_range and curvature_ahead is not None
         ist[_I_KP_PY] = int(self._kp_py)
@@ -446,11 +469,19 @@ class Sensors:
     def _pack_args(self) -> None:
         log = self.log if self.log is not None else _NO_LOG
         f = self.filter
-        if f is None:
-            kb, ki, ftab, cellmap = _NO_FILTER
-        else:
-            kb, ki, ftab, cellmap = f.kb, f.ki, f.ftab, f.cellmap
-        self._args = (self.out, self._fs, self._ist, log.table, log.lane_lost, kb, ki, ftab, cellmap)
+        ftab, cellmap = _NO_FILTER if f is None else (f.ftab, f.cellmap)
+        self._args = (self._fs, self._ist, log.table, ftab, cellmap)
+
+    def _first_step_at(self, t_s: float) -> int:
+        """The first control step k with ``k * dt_s >= t_s`` (as the step computes it)."""
+        if not t_s < _NEVER * self.dt_s:
+            return _NEVER
+        k = max(int(math.ceil(t_s / self.dt_s)) - 1, 0)
+        while k * self.dt_s < t_s:
+            k += 1
+        while k > 0 and (k - 1) * self.dt_s >= t_s:
+            k -= 1
+        return k
 
     def _steer(self, delta: float) -> float:
         res = self.cfg.steering.resolution_rad
@@ -486,7 +517,7 @@ class Sensors:
                 self.log.e_y_measured_m[k] = e
                 self.log.e_y_seen_m[k] = e
             return out
-        if k * self.dt_s >= self._drop_end:
+        if k >= self._drop_k:          # k * dt_s >= the end of the current lane-lost episode
             self._next_dropouts(k * self.dt_s)
         if self._kp_py:
             self._preview_at_range(k * self.dt_s)
@@ -503,6 +534,7 @@ class Sensors:
             self._drop_end = self._drop_start + self._drop_rng.exponential(c.dropout_mean_duration_s)
             self.dropouts.append((self._drop_start, self._drop_end - self._drop_start))
         self._fs[_F_DROP_START], self._fs[_F_DROP_END] = self._drop_start, self._drop_end
+        self._drop_k = self._first_step_at(self._drop_end)
 
     def _preview_at_range(self, t: float) -> None:
         """At a capture outside a lane-lost episode: the road's curvature at the camera's range (the compiled step
@@ -524,5 +556,5 @@ class Sensors:
             self._rng.standard_normal(out=self._noise)
 
 
-_NO_FILTER = (np.zeros((1 + KB_EXTRA, 48)), np.zeros((2, 4), np.int64), np.zeros((1, N_STATE, N_STATE + 1)),
-              np.zeros(1, np.int64))
+_NO_FILTER = (np.zeros((1, N_STATE, N_STATE + 1)), np.zeros(1, np.int64))
+_NEVER = 1 << 62
