@@ -152,3 +152,24 @@ def test_noise_blocks_of_any_size_are_the_same_stream():
         rng.standard_normal(out=blk)
         parts.append(blk.copy())
     assert np.array_equal(np.concatenate(parts), a)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copy_of_the_sensors_mid_run_runs_on_as_the_original(bike, truth, how):
+    """The output vector and the filter's buffers are views into the state arrays: a copy keeps them so (the
+    vector env deep-copies tasks)."""
+    import copy
+    import pickle
+
+    cfg = _lossy(load_sensors("production"))
+    a = Sensors(cfg, bike, DT, 13.889)
+    a.reset(4, truth[0], None, log_steps=len(truth))
+    for o in truth[:1000]:
+        a.step(o)
+    b = copy.deepcopy(a) if how == "deepcopy" else pickle.loads(pickle.dumps(a))
+    assert np.shares_memory(b.out, b._fs) and np.shares_memory(b.filter.x, b._fs) and not np.shares_memory(b._fs, a._fs)
+    assert np.shares_memory(b.log.covariance, b.log.table)
+    for o in truth[1000:3000]:
+        assert np.array_equal(a.step(o), b.step(o))
+    assert np.array_equal(a.log.covariance, b.log.covariance) and np.array_equal(a.filter.P, b.filter.P)
+    assert a.dropouts == b.dropouts and np.array_equal(a.log.lane_lost, b.log.lane_lost)

@@ -364,6 +364,14 @@ class LaneKalmanFilter:
         self.x = kb[self.M + _ROW_NOW, 0]
         self.P = kb[self.M + _ROW_NOW, 1:7]
 
+    def __getstate__(self):        # a copy or a pickle: the estimate's views are made anew
+        return {k: v for k, v in self.__dict__.items() if k not in ("x", "P")}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.x = self.kb[self.M + _ROW_NOW, 0]
+        self.P = self.kb[self.M + _ROW_NOW, 1:7]
+
     def cell(self, v: float) -> int:
         """The speed cell of measured speed ``v`` [m/s] (the model is held at :data:`MIN_MODEL_SPEED_MPS` below it)."""
         return int(math.floor(max(v, MIN_MODEL_SPEED_MPS) / self._grid + 0.5))

@@ -269,6 +269,14 @@ class SensingLog:
         """Per step: True while the lane was lost (a bool array, read from :attr:`table`)."""
         return self.table[:, _L_LOST] != 0.0
 
+    def __getstate__(self):        # a copy or a pickle keeps the table; the views are made anew
+        return {"table": self.table}
+
+    def __setstate__(self, state):
+        t = state["table"]
+        self.__init__(len(t), t.shape[1] == _L_WIDTH_KALMAN)
+        self.table[...] = t
+
     def arrays(self, k: int) -> dict:
         """The first ``k`` rows as a dict of arrays (names as the attributes)."""
         out = {"e_y_measured_m": self.e_y_measured_m[:k], "e_y_seen_m": self.e_y_seen_m[:k],
@@ -343,6 +351,26 @@ class Sensors:
             i.yaw_rate_bias_radps, cfg.speed.noise_std_mps, cfg.steering.resolution_rad, cfg.kalman.speed_grid_mps)
         self._args = ()
         self._drop_k = _NEVER
+
+    _VIEWS = ("out", "_noise", "_cq", "_iq", "_args")
+
+    def __getstate__(self):
+        """A copy or a pickle keeps the state arrays; the views into them are made anew (:meth:`__setstate__`)."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        fs, ist = self._fs, self._ist
+        f_cq, f_iq, f_kb, i_ki, qc, M = (int(ist[i]) for i in (_I_F_CQ, _I_F_IQ, _I_F_KB, _I_I_KI, _I_QC, _I_M))
+        self.out = fs[_F_OUT:_F_OUT + S.N_OBS]
+        self._noise = fs[_F_N:f_cq].reshape(_BLOCK, 9)
+        self._cq = fs[f_cq:f_iq].reshape(qc, _CQ_W)
+        self._iq = fs[f_iq:f_kb]
+        if self.filter is not None:
+            self.filter.adopt_buffers(fs[f_kb:].reshape(M + KB_EXTRA, *KB_SLAB), ist[i_ki:].reshape(M + 1, 4))
+        self._args = ()
+        if not self.ideal and hasattr(self, "_rng"):
+            self._pack_args()
 
     # ----------------------------------------------------------------------------------------------------------
     @property
