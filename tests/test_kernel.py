@@ -130,7 +130,7 @@ def test_every_chassis_branch_compiles_bit_for_bit():
     assert_identical(a, b)
 
 
-def test_terminations_match_end_of_road_and_left_lane(cfg):
+def test_terminations_match_end_of_road_off_road_and_left_lane(cfg):
     p = Plant(load_plant("default"), load_road("map2"))
     a, b = both(make_controller("lqr", plant=p.cfg), p, record_qpos=False, duration_s=p.road_time_s() + 5.0)
     assert a.info["termination"] == "end_of_road" and len(a) > 9000
@@ -139,6 +139,9 @@ def test_terminations_match_end_of_road_and_left_lane(cfg):
     unstable._k1 = -unstable._k1   # positive feedback on e_y, with gusts: the car leaves its lane
     p = Plant(cfg, load_road("map2"))
     a, b = both(unstable, p, duration_s=60.0, seed=4)
+    assert a.info["termination"] == "off_road" and len(a) < 6000
+    assert_identical(a, b)
+    a, b = both(unstable, p, duration_s=60.0, seed=4, end_at_lane_departure=True)
     assert a.info["termination"] == "left_lane" and len(a) < 6000
     assert_identical(a, b)
 

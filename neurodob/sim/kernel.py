@@ -204,7 +204,7 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
     Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_LEFT_LANE (left the lane),
     ST_BAD_CMD (non-finite command: nothing of that step reached the plant) or ST_DIVERGED."""
     record = PP[PP_RECORD] != 0.0
-    lane_limit = PP[PP_OFF_LIMIT]   # neurodob.sim.termination.plant_lane_limit_m [m]
+    lane_limit = PP[PP_OFF_LIMIT]   # where the run ends [m]: the lane's or the road's limit (rollout)
     nq = qpos.shape[0]
     k = 0
     u = 0.0
@@ -406,12 +406,13 @@ def _plant_step_method():
     return Plant.step
 
 
-def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: float, obs, obs_log, cmd_log, tyre_log,
-                 qpos_log, record_qpos: bool) -> tuple[int, Termination]:
+def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: float, beyond: Termination, obs, obs_log,
+                 cmd_log, tyre_log, qpos_log, record_qpos: bool) -> tuple[int, Termination]:
     """The lean runner's loop in one compiled call (``compiled_reason(...)`` must be None): fills the logs
     from row 0, leaves the plant and the controller exactly as the Python loop would; returns
     ``(steps, termination)`` (a :class:`~neurodob.sim.termination.Termination`; ``lane_limit_m``: |e_y| [m]
-    beyond which the car has left its lane, :func:`~neurodob.sim.termination.plant_lane_limit_m`). Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
+    beyond which the run ends, the lane's or the road's limit of :mod:`neurodob.sim.termination`, and ``beyond`` the
+    reason it then ends with). Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
     for a non-finite command, :class:`~neurodob.vehicle.plant.PlantDivergence` when the physics diverges."""
     from neurodob.errors import InputError
     from neurodob.vehicle.plant import PlantDivergence
@@ -433,4 +434,4 @@ def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: floa
         raise InputError(f"steering command must be finite, got {float(u)!r}")
     if status == ST_DIVERGED:
         raise PlantDivergence(f"physics diverged at t = {plant.time_s:.2f} s (non-finite state or bad acceleration)")
-    return k, _ENDS[status]
+    return k, beyond if status == ST_LEFT_LANE else _ENDS[status]

@@ -17,7 +17,8 @@ from neurodob import signals as S
 from neurodob.errors import InputError, require_type
 from neurodob.road.geometry import Road
 from neurodob.seeding import seed_sequence
-from neurodob.sim.termination import Termination, left_lane, plant_lane_limit_m
+from neurodob.sim.termination import (Termination, lane_departures, left_lane, plant_lane_limit_m,
+                                      plant_road_limit_m)
 from neurodob.vehicle.plant import Plant, PlantDivergence
 from neurodob.vehicle.plant_config import PlantConfig
 
@@ -94,7 +95,8 @@ def steer_power_above(u: np.ndarray, dt_s: float, f_hz: float = LIMIT_CYCLE_HZ) 
 
 def trajectory_metrics(traj: Trajectory) -> dict:
     """RMSE and max of e_y and e_psi, steering RMS and rate, the share of the steering command's
-    variance above 2 Hz (:func:`steer_power_above`), and steering RMSE against each shadow.
+    variance above 2 Hz (:func:`steer_power_above`), steering RMSE against each shadow, and the lane departures
+    (:func:`neurodob.sim.termination.lane_departures`: ``lane_departures``, ``time_out_of_lane_s``).
 
     Every value is finite: a run of fewer than :data:`MIN_METRIC_STEPS` steps raises :class:`InputError`.
     """
@@ -116,6 +118,9 @@ def trajectory_metrics(traj: Trajectory) -> dict:
         "duration_s": len(traj) * dt,
         "termination": traj.info.get("termination"),
     }
+    if traj.info.get("lane_limit_m") is not None:   # lane departures (the runs of rollout; the lane's limit [m])
+        out.update(lane_departures(e_y, traj.info["lane_limit_m"], dt,
+                                   ended_at_lane_line=traj.info.get("termination") == Termination.LEFT_LANE))
     for name, sh in traj.shadow_steer_rad.items():
         out[f"rmse_steer_vs_{name}_rad"] = rms(traj.steer_cmd_rad - sh)
     if traj.info.get("realtime_factor") is not None:
@@ -137,13 +142,17 @@ def speed_metrics(traj: Trajectory, plant: Plant) -> dict:
 
 def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | None = None,
             duration_s: float | None = None, seed=0, shadow: dict | tuple = (), record_qpos: bool = True,
-            preview_m: float | None = None, sensors=None, kernel: bool | None = None) -> Trajectory:
+            preview_m: float | None = None, sensors=None, kernel: bool | None = None,
+            end_at_lane_departure: bool = False) -> Trajectory:
     """Drive ``controller`` on ``road`` and return the :class:`Trajectory`.
 
     The run ends (``info["termination"]``, a :class:`~neurodob.sim.termination.Termination`) when the car leaves
-    its lane (``left_lane``: :func:`~neurodob.sim.termination.left_lane`, the dm_control task's rule), at the end
-    of the road (``end_of_road``), or after ``duration_s`` (``time_limit``); the state that left the lane is
-    not logged (every ``obs`` row is one the controller acted on).
+    the road (``off_road``: two lane widths out, :func:`~neurodob.sim.termination.road_limit_m`) -- or, with
+    ``end_at_lane_departure``, when its body crosses a lane line (``left_lane``, the dm_control task's rule,
+    :func:`~neurodob.sim.termination.lane_limit_m`) --, at the end of the road (``end_of_road``), or after
+    ``duration_s`` (``time_limit``); the state beyond the limit is not logged (every ``obs`` row is one the
+    controller acted on). ``info["lane_limit_m"]`` is the lane's limit either way: :func:`trajectory_metrics`
+    counts the lane departures of a run that goes on.
 
     Parameters
     ----------
@@ -210,6 +219,9 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     accel_log = np.full(n, math.nan) if longitudinal else None
     step_accel = controller.accel_cmd_mps2 if longitudinal else None
     lane_limit = plant_lane_limit_m(plant)   # |e_y| [m] beyond which the car has left its lane (inf: no road)
+    # where this run ends: the lane's limit, or the road's (the same test, neurodob.sim.termination.left_lane)
+    end_limit, beyond = ((lane_limit, Termination.LEFT_LANE) if end_at_lane_departure
+                         else (plant_road_limit_m(plant), Termination.OFF_ROAD))
     obs = plant.observation(preview_m=preview_m)
     seen = obs   # what the controller reads: the true vector itself, or the sensors' output
     sense = None
@@ -249,7 +261,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     t0 = time.perf_counter()
     try:
         if why_python is None:
-            k, termination = run_compiled(controller, plant, n, preview_m, lane_limit, obs, obs_log, cmd_log,
+            k, termination = run_compiled(controller, plant, n, preview_m, end_limit, beyond, obs, obs_log, cmd_log,
                                           tyre_log, qpos_log, record_qpos)
             n = k   # the Python loop below has nothing left to do
             if sh_ctrls:   # shadows never act: stepped now on the observations they would have seen, in order
@@ -278,8 +290,8 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
             k += 1
             step_plant(u, a)
             observe(obs, preview_m)
-            if left_lane(obs[S.E_Y], lane_limit):   # the precedence of neurodob.sim.termination
-                termination = Termination.LEFT_LANE
+            if left_lane(obs[S.E_Y], end_limit):   # the precedence of neurodob.sim.termination
+                termination = beyond
                 break
             if plant.road_done:
                 termination = Termination.END_OF_ROAD
@@ -295,6 +307,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
         "controller": getattr(controller, "name", type(controller).__name__),
         "control_timestep_s": dt,
         "termination": termination,
+        "lane_limit_m": lane_limit,
         "wall_time_s": wall,
         "realtime_factor": (k * dt) / wall if wall > 0 else None,
         "steps": k,
