@@ -57,9 +57,6 @@ def test_datasets_of_two_plants_are_refused_not_trained_on_the_default(tmp_path)
                                               "'default'")
 
 
-@pytest.mark.xfail(strict=True, reason="neurodob/commands/train.py's data_loop merges the datasets' plants and calls "
-                   "data_plant without the file (so no file is named, the hint names a --plant train lacks, and two "
-                   "plants become the default); wiring it to datasets_plant makes this pass")
 def test_neurodob_train_names_the_dataset_whose_plant_does_not_load(tmp_path, capsys):
     bad = _data(tmp_path, "bad", plant="no_such_plant")
     assert main(["train", "--data", str(bad.path), "--out", str(tmp_path / "m.pt"), "--epochs", "1", "--quiet"]) == 2

@@ -51,17 +51,12 @@ def run(args) -> int:
 
 
 def data_loop(datasets):
-    """The local loop of the plant the datasets were collected on (the default plant if they disagree or say none)."""
-    import json
-
-    from neurodob.commands.common import data_plant
+    """The local loop of the plant the datasets were collected on (:func:`~neurodob.commands.common.datasets_plant`:
+    one line naming the file of a dataset whose plant does not load, or of two recorded on different plants)."""
+    from neurodob.commands.common import datasets_plant
     from neurodob.sim.safeguard import plant_loop
 
-    cfgs = {json.dumps(d.metadata.get("plant_config"), sort_keys=True) for d in datasets}
-    names = {d.metadata.get("plant") for d in datasets}
-    meta = {"plant_config": json.loads(cfgs.pop()) if len(cfgs) == 1 else None,
-            "plant": names.pop() if len(names) == 1 else None}
-    return plant_loop(data_plant(meta))
+    return plant_loop(datasets_plant(datasets))
 
 
 def warn_local_stability(ckpt: dict, where) -> None:
