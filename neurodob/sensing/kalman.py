@@ -81,18 +81,27 @@ def zoh_matrices(model: BicycleModel, vx_mps: float, ts_s: float) -> tuple[np.nd
     return F, G
 
 
-_ZOH_CACHE: dict = {}     # (model, speed [m/s], period [s]) -> (F, G): shared by every filter of the process
+_ZOH_CACHE: dict = {}     # (model, speed [m/s], period [s], a_b) -> [F | G] (6 x 7): shared by the process's filters
 _ZOH_CACHE_MAX = 4096
 
 
-def _zoh_cached(model: BicycleModel, vx_mps: float, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
-    key = (model, float(vx_mps), float(ts_s))
-    hit = _ZOH_CACHE.get(key)
-    if hit is None:
+def _model_block(model: BicycleModel, vx_mps: float, ts_s: float, a_b: float) -> np.ndarray:
+    """[F | G] of the filter at speed ``vx_mps`` with the bias decay ``a_b`` (read-only; built once per process).
+    Checked for the structure the compiled prediction relies on (:func:`_predict`)."""
+    key = (model, float(vx_mps), float(ts_s), float(a_b))
+    block = _ZOH_CACHE.get(key)
+    if block is None:
+        F, G = zoh_matrices(model, vx_mps, ts_s)
+        F[5, 5] = a_b
+        if not (np.all(F[:4, 5] == 0.0) and np.array_equal(F[4], np.eye(N_STATE)[4]) and np.all(F[5, :5] == 0.0)
+                and np.all(G[4:] == 0.0)):   # what the compiled prediction leaves out
+            raise AssertionError("LaneKalmanFilter: the model's F and G lost their structure")
+        block = np.concatenate([F, G[:, None]], axis=1)
+        block.flags.writeable = False
         if len(_ZOH_CACHE) >= _ZOH_CACHE_MAX:
             _ZOH_CACHE.clear()
-        hit = _ZOH_CACHE[key] = zoh_matrices(model, vx_mps, ts_s)
-    return hit[0].copy(), hit[1].copy()
+        _ZOH_CACHE[key] = block
+    return block
 
 
 def process_noise(kalman, dt_s: float, a_b: float, bias_std_radps: float) -> np.ndarray:
@@ -387,18 +396,13 @@ class LaneKalmanFilter:
             grown = np.full(max(2 * len(self.cellmap), cell + 16), -1, np.int64)
             grown[:len(self.cellmap)] = self.cellmap
             self.cellmap = grown
-        F, G = _zoh_cached(self.model, cell * self._grid, self.dt_s)
-        F[5, 5] = self.a_b
-        if not (np.all(F[:4, 5] == 0.0) and np.array_equal(F[4], np.eye(N_STATE)[4]) and np.all(F[5, :5] == 0.0)
-                and np.all(G[4:] == 0.0)):   # what the compiled prediction leaves out (_predict)
-            raise AssertionError("LaneKalmanFilter: the model's F and G lost their structure")
+        block = _model_block(self.model, cell * self._grid, self.dt_s, self.a_b)
         row = self._n_rows
         if row == len(self.ftab):
             grown = np.zeros((2 * len(self.ftab), N_STATE, N_STATE + 1))
             grown[:row] = self.ftab
             self.ftab = grown
-        self.ftab[row, :, :N_STATE] = F
-        self.ftab[row, :, N_STATE] = G
+        self.ftab[row] = block
         self._n_rows = row + 1
         self.cellmap[cell] = row
         return row
