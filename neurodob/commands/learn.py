@@ -6,7 +6,7 @@ the wheel (DAgger), or the driver's drive with injected steering noise (DART). R
 ``--road`` (training), ``--validation-road`` (every choice; default: seeded roads of each training
 road's family) and the test roads you evaluate on afterwards. See :mod:`neurodob.sim.aggregation`.
 The model's form is chosen per driver on validation among ``--recipe`` candidates (default: linear,
-linear-history, mlp-history: :data:`neurodob.sim.aggregation.RECIPES`); ``--config`` gives one
+linear-history, mlp, mlp-history: :data:`neurodob.sim.aggregation.RECIPES`); ``--config`` gives one
 ``TrainConfig`` instead (the paper's network with ``features`` left out).
 
 Writes ``--out`` (the selected round's checkpoint, with the per-round table under ``learn``) and,
@@ -38,7 +38,7 @@ def configure(parser) -> None:
                              "of each training road's family)")
     parser.add_argument("--recipe", action="append", default=None, metavar="NAME",
                         help="candidate recipe, chosen on validation; repeat for several (default: all of "
-                             "linear, linear-history, mlp-history)")
+                             "linear, linear-history, mlp, mlp-history)")
     parser.add_argument("--out", required=True, metavar="MODEL", help="checkpoint to write (the selected round)")
     parser.add_argument("--rounds", type=int, default=None, metavar="N", help="rounds in all, round 0 included (default 3)")
     parser.add_argument("--method", default=None, metavar="M", help="dagger (default) or dart")

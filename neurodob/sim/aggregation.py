@@ -24,8 +24,9 @@ Recipes (the model's form), chosen per driver on validation
 * ``linear-history``: the same plus a window of the past: the error state 0.1, 0.2 and 0.3 s ago and
   the command 0.01, 0.02, 0.05, 0.1 and 0.2 s ago (a delay, sampled perception, an integrating
   driver become representable);
-* ``mlp-history``: a (64, 64) MLP on the residual of that linear law, same inputs (a deep path,
-  folded for the 100 Hz loop).
+* ``mlp``: a (64, 64) MLP on the residual of the ``linear`` law, same inputs (a deep path, folded for the
+  100 Hz loop: a static nonlinear law, e.g. a driver's dead zone);
+* ``mlp-history``: the same on the residual of the ``linear-history`` law, with its inputs.
 
 Mirror symmetry is off by default (a real driver sits differently in left and right curves). It is
 tried only where a test on the driver's own drives says it is symmetric (:func:`symmetry_test`: its
@@ -112,11 +113,12 @@ _HISTORY = (tuple(f"{x}_ago_{t}s" for t in ("0.1", "0.2", "0.3") for x in _STATE
 _LINEAR = TrainConfig(features=(*_STATE, "delta_lqr", "curvature", *_AHEAD), hidden_sizes=(), linear_skip=True,
                       mirror_symmetric=False, max_epochs=30, early_stop_patience=10)
 # The candidate recipes of learn() (module docstring), by name; the first is the default of a single choice.
+_MLP = dict(hidden_sizes=(64, 64), dropout=0.0, max_epochs=40, early_stop_patience=8)
 RECIPES = {
     "linear": _LINEAR,
     "linear-history": dataclasses.replace(_LINEAR, features=_LINEAR.features + _HISTORY),
-    "mlp-history": dataclasses.replace(_LINEAR, features=_LINEAR.features + _HISTORY, hidden_sizes=(64, 64),
-                                       dropout=0.0, max_epochs=40, early_stop_patience=8),
+    "mlp": dataclasses.replace(_LINEAR, **_MLP),
+    "mlp-history": dataclasses.replace(_LINEAR, features=_LINEAR.features + _HISTORY, **_MLP),
 }
 RECIPE = RECIPES["linear"]  # the linear least-squares law alone (what ``--recipe linear`` trains)
 

@@ -2,7 +2,7 @@
 
 :func:`learn_from_log` is behaviour cloning with the same candidate recipes as
 :func:`neurodob.sim.aggregation.learn` (:data:`~neurodob.sim.aggregation.RECIPES`: the linear law,
-the linear law on a window of the past, the MLP over that window) and the same rule: every choice is
+the linear law on a window of the past, and an MLP on the residual of each) and the same rule: every choice is
 made on validation data, never on what is reported afterwards.
 
 Roles of the data
