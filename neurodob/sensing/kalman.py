@@ -41,7 +41,8 @@ there); slab ``M`` the posterior at the fusion time, ``M + 1`` the estimate now,
 camera's and the gyro's noise variances, rows 1-6 ``Q``), ``M + 3 ..`` scratch. ``ki`` (int, ``M + 1`` rows): per
 ring step the tag of its prior, its model row, the tags of its gyro sample and camera frame; row ``M`` the fusion
 time, the first fusion time, the latency switch and the gyro delay. ``ftab`` (float, rows of ``[F | G]``, 6 x 7):
-the model per speed cell, ``cellmap`` (int) a speed cell's row of ``ftab`` (-1: not built yet).
+the model per speed cell, ``cellmap`` (int) a speed cell's row of ``ftab`` (-1: not built yet); both shared by the
+process's filters of the same model, period, bias decay and speed grid (:class:`_ModelTable`).
 """
 from __future__ import annotations
 
@@ -117,6 +118,52 @@ def process_noise(kalman, dt_s: float, a_b: float, bias_std_radps: float) -> np.
     Q[4, 4] = kalman.curvature_rate_std_1pm_per_s ** 2 * dt
     Q[5, 5] = (1.0 - a_b ** 2) * bias_std_radps ** 2
     return Q
+
+
+class _ModelTable:
+    """The filter's models ``[F | G]`` per speed cell for one (model, period, bias decay, speed grid), shared by the
+    process's filters of those (a run's sensors find the cells earlier runs built). Grow-only: ``ftab`` and
+    ``cellmap`` are replaced by larger arrays when full, and a row, once given, keeps its model."""
+
+    def __init__(self, model: BicycleModel, dt_s: float, a_b: float, grid_mps: float):
+        self.model, self.dt_s, self.a_b, self.grid_mps = model, dt_s, a_b, grid_mps
+        self.ftab = np.zeros((16, N_STATE, N_STATE + 1))
+        self.cellmap = np.full(0, -1, np.int64)
+        self.n_rows = 0
+
+    def row(self, cell: int) -> int:
+        """The row of ``ftab`` holding speed cell ``cell``'s model, built when new."""
+        if cell < len(self.cellmap):
+            row = int(self.cellmap[cell])
+            if row >= 0:
+                return row
+        else:
+            grown = np.full(max(2 * len(self.cellmap), cell + 16), -1, np.int64)
+            grown[:len(self.cellmap)] = self.cellmap
+            self.cellmap = grown
+        block = _model_block(self.model, cell * self.grid_mps, self.dt_s, self.a_b)
+        row = self.n_rows
+        if row == len(self.ftab):
+            grown = np.zeros((2 * len(self.ftab), N_STATE, N_STATE + 1))
+            grown[:row] = self.ftab
+            self.ftab = grown
+        self.ftab[row] = block
+        self.n_rows = row + 1
+        self.cellmap[cell] = row
+        return row
+
+
+_TABLES: dict = {}
+
+
+def _table_for(model: BicycleModel, dt_s: float, a_b: float, grid_mps: float) -> _ModelTable:
+    key = (model, float(dt_s), float(a_b), float(grid_mps))
+    table = _TABLES.get(key)
+    if table is None:
+        if len(_TABLES) >= 256:
+            _TABLES.clear()
+        table = _TABLES[key] = _ModelTable(*key)
+    return table
 
 
 # --- the layout of the buffers (module docstring) -----------------------------------------------------------------
@@ -354,9 +401,7 @@ class LaneKalmanFilter:
         const[0, 3] = self.R_r
         self.ki[M, _COMP] = int(self.compensate)
         self.ki[M, _DIMU] = self.d_imu
-        self.ftab = np.zeros((4, N_STATE, N_STATE + 1))
-        self._n_rows = 0
-        self.cellmap = np.full(0, -1, np.int64)
+        self._table = _table_for(model, self.dt_s, self.a_b, self._grid)   # (a copy of the filter keeps its own)
         self.x = self.kb[M + _ROW_NOW, 0]       # views: the estimate at "now" (predicted from the fusion time)
         self.P = self.kb[M + _ROW_NOW, 1:7]
         self.P[:, :] = np.eye(N_STATE)
@@ -385,27 +430,19 @@ class LaneKalmanFilter:
         """The speed cell of measured speed ``v`` [m/s] (the model is held at :data:`MIN_MODEL_SPEED_MPS` below it)."""
         return int(math.floor(max(v, MIN_MODEL_SPEED_MPS) / self._grid + 0.5))
 
+    @property
+    def ftab(self) -> np.ndarray:
+        """The models ``[F | G]`` (rows of 6 x 7) per speed cell (:class:`_ModelTable`)."""
+        return self._table.ftab
+
+    @property
+    def cellmap(self) -> np.ndarray:
+        """A speed cell's row of :attr:`ftab` (-1: not built yet)."""
+        return self._table.cellmap
+
     def _cell_of(self, v: float) -> int:
-        """Row of :attr:`ftab` for speed ``v`` [m/s], built when new (the buffers may be reallocated)."""
-        cell = self.cell(v)
-        if cell < len(self.cellmap):
-            row = int(self.cellmap[cell])
-            if row >= 0:
-                return row
-        else:
-            grown = np.full(max(2 * len(self.cellmap), cell + 16), -1, np.int64)
-            grown[:len(self.cellmap)] = self.cellmap
-            self.cellmap = grown
-        block = _model_block(self.model, cell * self._grid, self.dt_s, self.a_b)
-        row = self._n_rows
-        if row == len(self.ftab):
-            grown = np.zeros((2 * len(self.ftab), N_STATE, N_STATE + 1))
-            grown[:row] = self.ftab
-            self.ftab = grown
-        self.ftab[row] = block
-        self._n_rows = row + 1
-        self.cellmap[cell] = row
-        return row
+        """Row of :attr:`ftab` for speed ``v`` [m/s], built when new (the arrays may be replaced by larger ones)."""
+        return self._table.row(self.cell(v))
 
     def matrices(self, v: float) -> tuple[np.ndarray, np.ndarray]:
         """(F, G) the filter uses at measured speed ``v`` [m/s] (copies)."""
