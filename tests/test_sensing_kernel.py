@@ -65,7 +65,7 @@ def test_compiled_sensors_equal_the_python_reference(bike, truth, profile, kalma
     assert sa.dropouts == sb.dropouts and len(sa.dropouts) >= 20
     assert np.array_equal(sa.log.lane_lost, sb.log.lane_lost) and 0.1 < sa.log.lane_lost.mean() < 0.35
     # the measurements to the bit (the same noise, in the same order: 4096-row blocks against 256-row ones)
-    assert np.array_equal(sa.log.e_y_measured_m, sb.log.e_y_measured_m)
+    assert np.array_equal(sa.log.e_y_measured_m, sb.log.e_y_measured_m) and np.array_equal(sa.log.seen_obs, a)
     for idx in (S.SPEED, S.STEER_APPLIED, S.CURVATURE_PREVIEW, S.S, S.TIME):
         assert np.array_equal(a[:, idx], b[:, idx]), S.OBS_NAMES[idx]
     assert np.array_equal(sa.log.truth, sb.log.truth)
@@ -173,3 +173,13 @@ def test_a_copy_of_the_sensors_mid_run_runs_on_as_the_original(bike, truth, how)
         assert np.array_equal(a.step(o), b.step(o))
     assert np.array_equal(a.log.covariance, b.log.covariance) and np.array_equal(a.filter.P, b.filter.P)
     assert a.dropouts == b.dropouts and np.array_equal(a.log.lane_lost, b.log.lane_lost)
+
+
+@pytest.mark.parametrize("profile", ["ideal", "production"])
+def test_the_log_keeps_the_vector_the_controller_read(bike, truth, profile):
+    s = Sensors(load_sensors(profile), bike, DT, 13.889)
+    s.reset(1, truth[0], None, log_steps=500)
+    seen = np.array([s.step(o).copy() for o in truth[:500]])
+    assert np.array_equal(s.log.seen_obs, seen) and np.array_equal(s.log.arrays(300)["seen_obs"], seen[:300])
+    if profile == "ideal":
+        assert np.array_equal(seen, truth[:500])

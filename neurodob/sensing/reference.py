@@ -19,7 +19,7 @@ from neurodob import signals as S
 from neurodob.seeding import seed_sequence
 from neurodob.sensing.config import SensorConfig, steps_of
 from neurodob.sensing.kalman import MIN_MODEL_SPEED_MPS, N_STATE, STD_FLOOR, process_noise, zoh_matrices
-from neurodob.sensing.sensors import _L_LOST, SensingLog
+from neurodob.sensing.sensors import SensingLog
 from neurodob.vehicle.bicycle import BicycleModel
 
 __all__ = ["ReferenceKalmanFilter", "ReferenceSensors"]
@@ -253,6 +253,7 @@ class ReferenceSensors:
             out[:] = obs
             if self.log is not None:
                 self.log.e_y_measured_m[k] = self.log.e_y_seen_m[k] = obs[S.E_Y]
+                self.log.seen_obs[k] = obs
             return out
         o = obs.tolist()
         cfg = self.cfg
@@ -328,7 +329,8 @@ class ReferenceSensors:
         if log is not None:
             log.e_y_measured_m[k] = ey
             log.e_y_seen_m[k] = out[S.E_Y]
-            log.table[k, _L_LOST] = float(self.lane_lost)
+            log.table[k, 2] = float(self.lane_lost)           # SensingLog.lane_lost is read from its table
+            log.seen_obs[k] = out
             if self.kalman:
                 log.estimate[k] = self.filter.x
                 log.covariance[k] = self.filter.P

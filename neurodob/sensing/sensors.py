@@ -88,8 +88,10 @@ _CQ_W = 4               # a camera frame in the delay line: e_y, e_psi, kappa, k
 _I_N = 23
 _CQ_IW = 3              # deliver step, capture step, valid (0: captured inside a lane-lost episode)
 # --- the log: one float row per step (and the lane-lost flag apart) -----------------------------------------------
-_L_MEAS, _L_SEEN, _L_LOST, _L_EST, _L_COV, _L_TRUTH = 0, 1, 2, 3, 9, 45
-_L_WIDTH_KALMAN, _L_WIDTH = 51, 3
+_L_MEAS, _L_SEEN, _L_LOST, _L_OBS = 0, 1, 2, 3
+_L_EST = _L_OBS + S.N_OBS
+_L_COV, _L_TRUTH = _L_EST + 6, _L_EST + 42
+_L_WIDTH_KALMAN, _L_WIDTH = _L_TRUTH + 6, _L_EST
 _NEED_NOISE, _NEED_CELL = 1, 2
 
 
@@ -246,19 +248,22 @@ def _sensors_step(obs, fs, ist, logf, ftab, cellmap):
         lg[_L_MEAS] = ey
         lg[_L_SEEN] = out[S.E_Y]
         lg[_L_LOST] = 1.0 if ist[_I_LOST] != 0 else 0.0
+        for i in range(S.N_OBS):
+            lg[_L_OBS + i] = out[i]
     return _NEED_NOISE if k % B == B - 1 else 0
 
 
 class SensingLog:
     """Per-step record of one run (arrays of length ``steps``): what the camera delivered, what the controller
-    read, the lane-lost flag, and, with the Kalman filter, its estimate, covariance and the truth of its states.
-    The records are views into one (``steps``, 51) float array the compiled step writes (:attr:`table`);
-    :attr:`lane_lost` is read from it."""
+    read (its e_y, and the whole vector: ``seen_obs``), the lane-lost flag, and, with the Kalman filter, its
+    estimate, covariance and the truth of its states. The records are views into one float array the compiled step
+    writes, a row per step (:attr:`table`); :attr:`lane_lost` is read from it."""
 
     def __init__(self, n: int, kalman: bool):
         self.table = np.zeros((n, _L_WIDTH_KALMAN if kalman else _L_WIDTH))
         self.e_y_measured_m = self.table[:, _L_MEAS]   # the held camera e_y
         self.e_y_seen_m = self.table[:, _L_SEEN]       # the e_y the controller read (estimate or held measurement)
+        self.seen_obs = self.table[:, _L_OBS:_L_OBS + S.N_OBS]   # the vector the controller read (Sensors.out)
         self.estimate = self.table[:, _L_EST:_L_EST + N_STATE] if kalman else None
         self.covariance = (self.table[:, _L_COV:_L_COV + N_STATE * N_STATE].reshape(n, N_STATE, N_STATE)
                            if kalman else None)
@@ -280,7 +285,7 @@ class SensingLog:
     def arrays(self, k: int) -> dict:
         """The first ``k`` rows as a dict of arrays (names as the attributes)."""
         out = {"e_y_measured_m": self.e_y_measured_m[:k], "e_y_seen_m": self.e_y_seen_m[:k],
-               "lane_lost": self.lane_lost[:k]}
+               "lane_lost": self.lane_lost[:k], "seen_obs": self.seen_obs[:k]}
         if self.estimate is not None:
             out.update(estimate=self.estimate[:k], covariance=self.covariance[:k], truth=self.truth[:k])
         return out
@@ -542,8 +547,9 @@ class Sensors:
             out[:] = obs
             if self.log is not None:
                 e = obs[S.E_Y]
-                self.log.e_y_measured_m[k] = e
-                self.log.e_y_seen_m[k] = e
+                row = self.log.table[k]
+                row[_L_MEAS] = row[_L_SEEN] = e
+                row[_L_OBS:_L_OBS + S.N_OBS] = obs
             return out
         if k >= self._drop_k:          # k * dt_s >= the end of the current lane-lost episode
             self._next_dropouts(k * self.dt_s)
