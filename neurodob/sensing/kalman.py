@@ -322,8 +322,6 @@ def filter_advance(k, u, v, row, has_imu, imu, has_cam, cam_step, z0, z1, z2, kb
     x = w[0]
     P = w[1:7]
     w2 = kb[M + _ROW_W2]
-    xn = w2[0]
-    Pn = w2[1:7]
     T = kb[M + _ROW_WT, 1:7]
     scratch = kb[M + _ROW_WT, 0]
     j = _NONE

@@ -462,7 +462,8 @@ class Sensors:
             cstep = -int(round(j * p_cam))
             if cstep + self.cam_delay < 0:
                 break
-            cam_q.insert(0, (cstep + self.cam_delay, cstep, self._capture_frame(o, 0.0, pre.standard_normal(9).tolist())))
+            frame = self._capture_frame(o, 0.0, pre.standard_normal(9).tolist())
+            cam_q.insert(0, (cstep + self.cam_delay, cstep, frame))
             j += 1
         ist[_I_CQ_HEAD], ist[_I_CQ_N] = 0, len(cam_q)
         icq = ist[_I_I_CQ]
