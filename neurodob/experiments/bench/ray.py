@@ -1,4 +1,5 @@
-"""Ray: per-task overhead on a local 2-CPU Ray and the bench sweep through the Ray executor against serial."""
+"""Ray: per-task overhead on a local 2-CPU Ray, the bench sweep through the Ray executor against serial, and
+the same sweep over a local two-node cluster (``ray start --head`` plus a second node on this machine)."""
 from __future__ import annotations
 
 import time
@@ -49,6 +50,43 @@ def _bench_ray(quick: bool, tmp: Path) -> "Section":
             sec.median("ray_speedup", [a / b for a, b in zip(serials, rays)])
     finally:
         ray.shutdown()
+    if not quick:
+        _bench_cluster(sec, tmp)
+    return sec
+
+
+CLUSTER_KEYS = ("ray_cluster_speedup", "ray_cluster_2nodes_s", "ray_cluster_start_s")
+
+
+def _bench_cluster(sec: Section, tmp: Path) -> Section:
+    """The bench sweep over a local two-node cluster (:func:`~neurodob.experiments.sweep.ray_cluster.local_ray_cluster`,
+    one CPU a node) through the Ray executor against the serial sweep, alternating, :data:`MIN_REPEATS` times
+    (``ray_cluster_speedup``: the median of the pairs). One driver connection serves every repetition, so the
+    nodes' workers stay up between sweeps, as on a cluster in use; the first pair pays their start. The
+    cluster's start and stop are not counted (``ray_cluster_start_s``). No ``ray`` command or a node that does
+    not start makes these numbers unavailable; anything else that raises fails the section."""
+    import ray
+
+    from neurodob.experiments.sweep import ExecutorUnavailable
+    from neurodob.experiments.sweep.ray_cluster import local_ray_cluster
+
+    cfg = pool_sweep_config(False)
+    t0 = time.perf_counter()
+    try:
+        with local_ray_cluster(nodes=2, cpus_per_node=1) as address:
+            ray.init(address=address, log_to_driver=False)
+            sec.values["ray_cluster_start_s"] = time.perf_counter() - t0
+            try:
+                serials, clusters = [], []
+                for rep in range(MIN_REPEATS):
+                    serials.append(timed_sweep(cfg, tmp / f"sweep_serial_cluster_{rep}", "serial")[0])
+                    clusters.append(timed_sweep(cfg, tmp / f"sweep_cluster_{rep}", "ray")[0])
+            finally:
+                ray.shutdown()
+    except ExecutorUnavailable as exc:
+        return sec.lack(CLUSTER_KEYS, exc)
+    sec.median("ray_cluster_2nodes_s", clusters)
+    sec.median("ray_cluster_speedup", [a / b for a, b in zip(serials, clusters)])
     return sec
 
 

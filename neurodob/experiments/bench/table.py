@@ -55,6 +55,7 @@ _ROWS = (
     ("  from CPU time (idle machine)", "process_pool_cpu_bound_speedup", "x serial", None, None),
     ("  other jobs' CPU meanwhile", "pool_background_cores_pool", "cores busy (pool run)", "pool_background_cores_serial", "cores, serial run"),
     ("Ray local, 2 workers", "ray_speedup", "x serial", "ray_start_s", "s start, not counted"),
+    ("Ray two-node local cluster", "ray_cluster_speedup", "x serial", "ray_cluster_start_s", "s start, not counted"),
     ("Ray per-task overhead", "ray_task_overhead_ms", "ms/task", "ray_task_roundtrip_ms", "ms round trip"),
 )
 
