@@ -42,6 +42,36 @@ def test_quick_reproduce_writes_report_and_metrics(quick_run):
         assert (out / fig).stat().st_size > 1000
 
 
+def test_quick_reproduce_runs_the_cases_and_sections_under_production_side_by_side(quick_run):
+    """Issue 22 item 5: the paper's cases, the trade-off and many roads again through the production sensors, the
+    paper's recipe trained on the data logged through them; the report's table and sentences follow both."""
+    import copy
+
+    from neurodob.experiments.reproduce.report import sensing_discussion
+
+    _, out = quick_run
+    m = json.loads((out / "metrics.json").read_text())
+    sc = m["sensing_comparison"]
+    assert sc["name"] == "production" and set(sc["cases"]) == set(m["cases"])
+    for case, cm in sc["cases"].items():
+        assert set(cm["controllers"]) == set(CONTROLLERS)
+        ideal, sensed = m["cases"][case]["controllers"], cm["controllers"]
+        # the driver perceives the road itself: its drive is the same; every controller reads the sensors
+        assert sensed["driver"]["rmse_e_y_m"] == ideal["driver"]["rmse_e_y_m"]
+        assert all(sensed[k]["rmse_e_y_m"] != ideal[k]["rmse_e_y_m"] for k in ("lqr", "lqr-ff", "neurodob"))
+    assert sc["cases"]["case1"]["training"][0]["path"].endswith("_production.pt")
+    assert sc["many_roads"]["families"]["all"]["n_roads"] == m["many_roads"]["families"]["all"]["n_roads"]
+    curves = [[(r["label"], r["e_y_max_m"]) for r in t["rows"] if r["curve"]] for t in (sc["tradeoff"], m["tradeoff"])]
+    assert curves[0] == curves[1] and curves[0]   # the same LQR-weight curves (ours runs under ideal only)
+    report = (out / "report.md").read_text()
+    assert "## Sensing: ideal and production, side by side" in report
+    before = sensing_discussion(m)
+    worse = copy.deepcopy(m)
+    worse["sensing_comparison"]["cases"]["case1"]["controllers"]["neurodob"]["rmse_e_y_m"] = [9.0]
+    after = sensing_discussion(worse)
+    assert before[0] != after[0] and "under production" in after[0]
+
+
 def test_quick_neurodob_beats_plain_lqr_on_its_training_road(quick_run):
     _, out = quick_run
     ct = json.loads((out / "metrics.json").read_text())["cases"]["case1"]["controllers"]
@@ -157,6 +187,7 @@ def test_the_reproductions_jobs_run_through_the_sensor_profile_they_name():
 
 @pytest.mark.parametrize("argv, needle", [
     (["--sensors", "fog"], "fog"),
+    (["--compare-sensors", "smog"], "smog"),
     (["--driver", "no_such_driver.py:Driver"], "no_such_driver.py"),
 ])
 def test_bad_reproduce_sensors_or_driver_is_refused_before_any_work(tmp_path, capsys, argv, needle):

@@ -15,6 +15,9 @@ def configure(parser) -> None:
     parser.add_argument("--sensors", default=None, metavar="NAME|FILE",
                         help="sensor profile every closed-loop run reads through (ideal, production, degraded or a "
                              "YAML file; default: none, the true state as in the paper)")
+    parser.add_argument("--compare-sensors", default="production", metavar="NAME|FILE|none",
+                        help="a second sensor profile the paper's cases, the trade-off and the many-roads statistics "
+                             "also run under, side by side (default production; none: not run)")
 
 
 def _absolute_entry(name: str) -> str:
@@ -55,6 +58,11 @@ def run(args) -> int:
 
         load_sensors(args.sensors)
         kw["sensors"] = args.sensors
+    if args.compare_sensors != "none":
+        from neurodob.sensing import load_sensors
+
+        load_sensors(args.compare_sensors)   # a bad profile fails here, before any work
+    kw["compare_sensors"] = None if args.compare_sensors == "none" else args.compare_sensors
     if args.quick:
         cfg = ReproduceConfig.quick_config(seeds=args.seeds or 1, **kw)
     else:

@@ -53,6 +53,9 @@ class ReproduceConfig:
     # sensor profile every closed-loop run reads through (neurodob.sensing presets or a YAML path; resolved in
     # each worker); None: the true state, as the paper's tables are made
     sensors: str | None = None
+    # a second sensor profile the paper's cases, the trade-off and the many-roads statistics also run under, side
+    # by side with ``sensors`` (the paper's recipe trained on what the car logs through it); None: not run
+    compare_sensors: str | None = "production"
 
     def __post_init__(self):
         check_range("--seeds", self.seeds, 1, 100)

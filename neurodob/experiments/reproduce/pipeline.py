@@ -51,7 +51,14 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
         collect_jobs.setdefault((c.personal_test_road, d), c.personal_test_road)
     jobs = [CollectJob(road=r, driver=d, plant=c.plant, duration_s=c.collect_duration_s, seed=c.base_seed, sensors=c.sensors,
                        out=str(out / "data" / f"{r}_{d}.npz")) for (r, d) in collect_jobs]
-    paths = dict(zip(collect_jobs, parallel_map(collect_job, jobs, W, "collect", progress)))
+    # the compared sensor profile (c.compare_sensors): the cases' driver's data as the car logs them through it
+    cmp, tag = _compared(c)
+    cmp_keys = [(r, c.driver) for r in sorted({r for r, _ in CASES.values()})] if cmp else []
+    jobs += [CollectJob(road=r, driver=d, plant=c.plant, duration_s=c.collect_duration_s, seed=c.base_seed, sensors=cmp,
+                        out=str(out / "data" / f"{r}_{d}_{tag}.npz")) for (r, d) in cmp_keys]
+    done = parallel_map(collect_job, jobs, W, "collect", progress)
+    paths = dict(zip(collect_jobs, done))
+    cmp_paths = dict(zip(cmp_keys, done[len(collect_jobs):]))
     from neurodob.controllers.lqr import LQRDesign
     from neurodob.learning.logs import import_log
     from neurodob.vehicle.plant_config import load_plant
@@ -89,6 +96,11 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     train_jobs[("log",)] = TrainJob(data=(log_path,), seed=c.base_seed, max_epochs=c.max_epochs,
                                     time_fraction=c.log_train_fraction,
                                     out=str(out / "models" / "neurodob_highway_log.pt"))
+    for road, _ in cmp_keys:   # the paper's recipe on the data logged through the compared sensors
+        for s in seeds:
+            train_jobs[("case", road, s, tag)] = TrainJob(
+                data=(cmp_paths[(road, c.driver)],), seed=s, max_epochs=c.max_epochs,
+                out=str(out / "models" / f"neurodob_{road}_{c.driver}_s{s}_{tag}.pt"))
     # ours (closed-loop aggregation) needs none of the paper's data or models: its jobs share this pool stage,
     # the paper's trainings first (the longest jobs first keeps both cores busy to the end)
     learn_keys, learn_list = learn_jobs(c, seeds, out)
@@ -107,15 +119,18 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
 
     # 3. closed-loop evaluation per case, controller and seed (seed 0 trajectories kept for plots)
     eval_jobs = []
-    for case, (train_road, test_road) in CASES.items():
-        for s in seeds:
-            for name in CONTROLLERS:
-                eval_jobs.append(EvalJob(
-                    case=case, road=test_road, controller=name, plant=c.plant, driver=c.driver, seed=s,
-                    duration_s=c.eval_duration_s,
-                    model=models[("case", train_road, s)]["path"] if name == "neurodob" else None,
-                    shadow_drivers=(c.driver,), keep=s == seeds[0], sensors=c.sensors))
-    evals = parallel_map(eval_job, eval_jobs, W, "evaluate", progress)
+    for sensors, key in ((c.sensors, ()), (cmp, (tag,))) if cmp else ((c.sensors, ()),):
+        for case, (train_road, test_road) in CASES.items():
+            for s in seeds:
+                for name in CONTROLLERS:
+                    eval_jobs.append(EvalJob(
+                        case=case, road=test_road, controller=name, plant=c.plant, driver=c.driver, seed=s,
+                        duration_s=c.eval_duration_s,
+                        model=models[("case", train_road, s, *key)]["path"] if name == "neurodob" else None,
+                        shadow_drivers=(c.driver,), keep=s == seeds[0] and not key, sensors=sensors))
+    done = parallel_map(eval_job, eval_jobs, W, "evaluate", progress)
+    evals = [e for e in done if e.job.sensors == c.sensors]
+    cmp_evals = [e for e in done if e.job.sensors != c.sensors]
     stage_end_s["evaluate"] = time.perf_counter() - t_start
     stages.update()
 
@@ -138,30 +153,20 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     ours_map1 = [learned[(c.driver, c.personal_train_road, s)]["path"] for s in seeds]
     baseline_sections = run_sections(c, {"neurodob": [models[("case", "map1", s)]["path"] for s in seeds],
                                          "neurodob learn": ours_map1}, W, progress)
+    # the same sections under the compared sensors (the paper's recipe trained on their data; ours is not)
+    sensing = None
+    if cmp:
+        sensing = {"sensors": cmp, "name": tag, "cases": _case_metrics(cmp_evals, models, c, seeds, (tag,)),
+                   **run_sections(dataclasses.replace(c, sensors=cmp),
+                                  {"neurodob": [models[("case", "map1", s, tag)]["path"] for s in seeds]}, W, progress)}
     # the closed-loop section: the paper's recipe and ours side by side
     closed_loop = closed_loop_section(c, paths, models, personal_models, seeds, learned, W, progress, out)
     stage_end_s["personalisation, sections, closed loop"] = time.perf_counter() - t_start
     stages.update()
 
     # 6. metrics, figures, video, report
-    metrics = {"config": dataclasses.asdict(c), "seeds": seeds, "cases": {}}
-    series = {}
-    for case, (train_road, test_road) in CASES.items():
-        ctrls = {}
-        for name in CONTROLLERS:
-            rows = [e.metrics for e in evals if e.job.case == case and e.job.controller == name]
-            ctrls[name] = {"rmse_e_y_m": [m["rmse_e_y_m"] for m in rows],
-                           "rmse_e_psi_rad": [m["rmse_e_psi_rad"] for m in rows],
-                           "max_abs_e_y_m": [m["max_abs_e_y_m"] for m in rows],
-                           "rmse_steer_rad": [m["rmse_steer_rad"] for m in rows],
-                           "rmse_steer_vs_driver_rad": [m[f"rmse_steer_vs_{c.driver}_rad"] for m in rows],
-                           "termination": [m["termination"] for m in rows]}
-            kept = [e.trajectory for e in evals
-                    if e.job.case == case and e.job.controller == name and e.trajectory is not None]
-            if kept:
-                series[(case, name)] = kept[0]
-        metrics["cases"][case] = {"train_road": train_road, "test_road": test_road, "controllers": ctrls,
-                                  "training": [models[("case", train_road, s)] for s in seeds]}
+    metrics = {"config": dataclasses.asdict(c), "seeds": seeds, "cases": _case_metrics(evals, models, c, seeds)}
+    series = {(e.job.case, e.job.controller): e.trajectory for e in evals if e.trajectory is not None}
     metrics["steering_experiment"] = steering
     metrics["personalisation"] = {"drivers": list(c.drivers), "train_road": c.personal_train_road,
                                   "test_road": c.personal_test_road, "rmse_steer_rad": matrix,
@@ -171,6 +176,7 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
                                   "diagonal_smallest_in_column": diagonal_best(matrix),
                                   "diagonal_smallest_in_column_ablation": diagonal_best(matrix_ablation)}
     metrics.update(baseline_sections)
+    metrics["sensing_comparison"] = sensing
     metrics.update(closed_loop)
     figures = make_figures(out, series, metrics, c) + section_figures(out, metrics) + closed_loop_figure(out, metrics)
     metrics["figures"] = figures
@@ -187,6 +193,34 @@ def reproduce(out_dir: str | Path = "out/reproduce", config: ReproduceConfig = R
     stages.update()
     stages.close()
     return metrics
+
+
+def _compared(c) -> tuple[str | None, str | None]:
+    """``(c.compare_sensors, its profile's name)``, or ``(None, None)`` when there is none or it is ``c.sensors``."""
+    if not c.compare_sensors or c.compare_sensors == c.sensors:
+        return None, None
+    from neurodob.sensing import load_sensors
+
+    return c.compare_sensors, load_sensors(c.compare_sensors).name
+
+
+def _case_metrics(evals, models: dict, c, seeds, key: tuple = ()) -> dict:
+    """Per case: the roads, each controller's metrics per seed (lists in seed order) and the training records."""
+    cases = {}
+    for case, (train_road, test_road) in CASES.items():
+        ctrls = {}
+        for name in CONTROLLERS:
+            rows = [e.metrics for e in evals if e.job.case == case and e.job.controller == name]
+            ctrls[name] = {"rmse_e_y_m": [m["rmse_e_y_m"] for m in rows],
+                           "rmse_e_psi_rad": [m["rmse_e_psi_rad"] for m in rows],
+                           "max_abs_e_y_m": [m["max_abs_e_y_m"] for m in rows],
+                           "rmse_steer_rad": [m["rmse_steer_rad"] for m in rows],
+                           "rms_steer_rate_radps": [m["rms_steer_rate_radps"] for m in rows],
+                           "rmse_steer_vs_driver_rad": [m[f"rmse_steer_vs_{c.driver}_rad"] for m in rows],
+                           "termination": [m["termination"] for m in rows]}
+        cases[case] = {"train_road": train_road, "test_road": test_road, "controllers": ctrls,
+                       "training": [models[("case", train_road, s, *key)] for s in seeds]}
+    return cases
 
 
 def steering_experiment(log_path: str, model_path: str, train_fraction: float) -> dict:

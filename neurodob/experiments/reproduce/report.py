@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from neurodob.experiments.reproduce.baselines import report_lines
+from neurodob.experiments.reproduce.baselines import LABELS, report_lines
 from neurodob.experiments.reproduce.closed_loop import report_lines as closed_loop_lines
 from neurodob.experiments.reproduce.config import CONTROLLERS, CONTROLLER_LABELS, PAPER, diagonal_best, stats
 
@@ -76,6 +76,7 @@ def render_report(m: dict) -> str:
                                   " (curvature 1 s ahead; an ablation beyond the paper)")
     L += [""]
     L += report_lines(m)  # the baselines' sections (reproduce/baselines.py)
+    L += sensing_lines(m)  # the same under the compared sensor profile, side by side
     L += closed_loop_lines(m)  # the closed-loop section (reproduce/closed_loop/)
     L += ["## Discussion", ""] + discussion(m)
     L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in m["figures"]]
@@ -86,6 +87,81 @@ def render_report(m: dict) -> str:
         L += ["", f"Video not rendered: {m['video_error']}"]
     L += ["", "Every number above is in `metrics.json`; the data and models are under `data/` and `models/`.", ""]
     return "\n".join(L)
+
+
+_ENDED_OK = ("time_limit", "end_of_road")
+
+
+def sensing_lines(m: dict) -> list[str]:
+    """The paper's cases, the many-roads statistics and the trade-off under the main setting and under the
+    compared sensor profile, side by side, with sentences computed from both."""
+    sc = m.get("sensing_comparison")
+    if not sc:
+        return []
+    main = m["config"].get("sensors") or "ideal"
+    name = sc["name"]
+    L = [f"## Sensing: {main} and {name}, side by side", "",
+         f"The paper's cases, the many-roads statistics and the trade-off, run again with every controller reading "
+         f"the car through the sensor profile `{name}` (camera, IMU, speed and steering sensors with noise, latency and "
+         f"dropouts, and its estimator); the paper's recipe is trained on the driver's drive as the car logs it "
+         f"through them (measurements and estimates, never the truth); the driver perceives the road itself; every "
+         f"error is measured on the true state. Our closed-loop learner runs under {main} only.", "",
+         "### Cases 1-3: e_y RMSE [m] (mean over seeds; *n ended early*: runs that left the road)", "",
+         f"| case | controller | {main} | {name} | change |", "|---|---|---|---|---|"]
+    for case, cm in m["cases"].items():
+        for ctrl, r in cm["controllers"].items():
+            q = sc["cases"][case]["controllers"][ctrl]
+            a, b = np.mean(r["rmse_e_y_m"]), np.mean(q["rmse_e_y_m"])
+            early = sum(t not in _ENDED_OK for t in q["termination"])
+            L.append(f"| {case} | {CONTROLLER_LABELS[ctrl]} | {a:.4f} | {b:.4f}"
+                     + (f" (*{early} ended early*)" if early else "") + f" | {_change(b, a):+.0f} % |")
+    mr, mr2 = m.get("many_roads"), sc.get("many_roads")
+    if mr and mr2:
+        fa, fb = mr["families"]["all"], mr2["families"]["all"]
+        L += ["", f"### Many roads, all families ({fa['n_roads']} roads): e_y RMSE [mm], mean over roads", "",
+              f"| controller | {main} | {name} | runs ended early ({main} / {name}) |", "|---|---|---|---|"]
+        for g, row in fb["controllers"].items():
+            a = fa["controllers"].get(g)
+            L.append(f"| {LABELS.get(g, g)} | {a['mean_rmse_e_y_m'] * 1e3:.2f} | " if a else f"| {LABELS.get(g, g)} | — | ")
+            L[-1] += (f"{row['mean_rmse_e_y_m'] * 1e3:.2f} | {a['ended_early'] if a else '—'} / {row['ended_early']} |")
+    t, t2 = m.get("tradeoff"), sc.get("tradeoff")
+    if t and t2:
+        L += ["", f"### The trade-off on {t['road']}: e_y RMSE [mm] / steering-rate RMS [rad/s] along each LQR-weight curve", "",
+              f"| controller | e_y,max [m] | {main} | {name} |", "|---|---|---|---|"]
+        cell = lambda r: "*off road*" if r["termination"] not in _ENDED_OK else \
+            f"{r['rmse_e_y_m'] * 1e3:.2f} / {r['rms_steer_rate_radps']:.3f}"  # noqa: E731
+        for ra, rb in zip([r for r in t["rows"] if r["curve"]], [r for r in t2["rows"] if r["curve"]]):
+            L.append(f"| {ra['label']} | {ra['e_y_max_m']:g} | {cell(ra)} | {cell(rb)} |")
+    L += ["", f"### Discussion ({main} and {name})", ""] + sensing_discussion(m) + [""]
+    return L
+
+
+def sensing_discussion(m: dict) -> list[str]:
+    """Sentences computed from both settings' numbers (nothing here is printed whatever they say)."""
+    sc = m["sensing_comparison"]
+    main, name = m["config"].get("sensors") or "ideal", sc["name"]
+    out = []
+    for case, cm in m["cases"].items():
+        a = {k: np.mean(v["rmse_e_y_m"]) for k, v in cm["controllers"].items() if k != "driver"}
+        b = {k: np.mean(v["rmse_e_y_m"]) for k, v in sc["cases"][case]["controllers"].items() if k != "driver"}
+        ba, bb = min(a, key=a.get), min(b, key=b.get)
+        nd = _change(b["neurodob"], b["lqr"])
+        out.append(f"- {case}: the lowest e_y is {CONTROLLER_LABELS[ba]}'s under {main} ({a[ba]:.4f} m) and "
+                   f"{CONTROLLER_LABELS[bb]}'s under {name} ({b[bb]:.4f} m); NeuroDOB against plain LQR: "
+                   f"{_change(a['neurodob'], a['lqr']):+.0f} % under {main}, {nd:+.0f} % under {name}.")
+    mr, mr2 = m.get("many_roads"), sc.get("many_roads")
+    if mr and mr2:
+        fa, fb = mr["families"]["all"]["controllers"], mr2["families"]["all"]["controllers"]
+        common = [g for g in fb if g in fa]
+        ra = sorted(common, key=lambda g: fa[g]["mean_rmse_e_y_m"])
+        rb = sorted(common, key=lambda g: fb[g]["mean_rmse_e_y_m"])
+        out.append(f"- Many roads: ranked by mean e_y, {main}: {', '.join(LABELS.get(g, g) for g in ra)}; {name}: "
+                   f"{', '.join(LABELS.get(g, g) for g in rb)}"
+                   + (" (the same order)." if ra == rb else " (the order changes)."))
+        ended = [LABELS.get(g, g) for g in common if fb[g]["ended_early"] > fa[g]["ended_early"]]
+        if ended:
+            out.append(f"- Under {name} more runs end early (leave the road) for: {', '.join(ended)}.")
+    return out
 
 
 def _matrix_table(drivers, matrix, lqr_row, title) -> list[str]:
