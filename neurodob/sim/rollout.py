@@ -238,7 +238,6 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
                 c.attach_sensors(sens)
         sense = sens.step
         seen = sens.out
-        seen_log = np.zeros((n, S.N_OBS))
     # a human driver perceives the road as it is (its own perception model is part of the driver): a controller
     # whose perceives_road is True (every neurodob.Driver) reads the true vector, every other one the sensors
     reads = [obs if getattr(c, "perceives_road", False) else seen for c in (controller, *sh_ctrls)]
@@ -272,8 +271,7 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
                         sh_logs[j][i] = sh_ctrls[j].step(live)
         while k < n:
             if sense is not None:
-                sense(obs)
-                seen_log[k] = seen
+                sense(obs)   # its log keeps what the controllers read (seen_obs)
             u = step_ctrl(own)
             a = None
             if longitudinal:
@@ -321,4 +319,4 @@ def rollout(controller, road: Road | None = None, plant: Plant | PlantConfig | N
     return Trajectory(obs_log[:k], cmd_log[:k], tyre_log[:k], qpos_log[:k] if record_qpos else qpos_log,
                       {nm: lg[:k] for nm, lg in zip(sh_names, sh_logs)}, info,
                       accel_log[:k] if longitudinal else None,
-                      {**sens.log.arrays(k), "seen_obs": seen_log[:k]} if sense is not None else None)
+                      sens.log.arrays(k) if sense is not None else None)
