@@ -82,3 +82,47 @@ def test_a_pooled_sweep_in_costliest_first_order_gives_the_serial_numbers(tmp_pa
     assert all(m["duration_s"] > 50.0 for m in serial.values())   # whole roads, not a stub
     pids = {r["timing"]["pid"] for r in sw.read_results(tmp_path / "process" / sw.RESULTS_FILE)}
     assert len(pids) == 2 and os.getpid() not in pids
+
+
+def substep_loop_compiled(_job) -> int:
+    """How many compiled versions of the by-address substep loop (numba cannot cache it on disk) this worker
+    holds before it builds any plant."""
+    from neurodob.vehicle import tyre
+
+    return 0 if tyre._c_substeps is None else len(tyre._c_substeps.signatures)
+
+
+@needs_fork
+def test_parallel_map_workers_inherit_the_kernels_compiled_before_the_fork():
+    from neurodob.experiments.plants import warm_kernels
+    from neurodob.vehicle import tyre
+
+    if tyre._c_substeps is None:
+        pytest.skip("no compiled step path here (libmujoco not bound)")
+    warm_kernels()
+    assert len(tyre._c_substeps.signatures) >= 1
+    inherited = parallel_map(substep_loop_compiled, [0, 1, 2], workers=2, progress=False)
+    assert len(inherited) == 3 and all(n >= 1 for n in inherited)   # compiled before the fork, not in the worker
+
+
+@needs_fork
+def test_parallel_map_warms_the_kernels_by_default_so_fresh_workers_compile_nothing():
+    """In a fresh process (nothing compiled yet): the default ``warm`` compiles the substep loop once before
+    the fork and every worker holds it; ``warm=None`` leaves each worker to compile its own."""
+    import subprocess
+    import sys
+
+    script = (
+        "from neurodob.experiments.parallel import parallel_map\n"
+        "def f(_):\n"
+        "    from neurodob.vehicle import tyre\n"
+        "    return -1 if tyre._c_substeps is None else len(tyre._c_substeps.signatures)\n"
+        "print(parallel_map(f, [0, 1], workers=2, progress=False, warm=None),\n"
+        "      parallel_map(f, [0, 1], workers=2, progress=False))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    cold, warm = out.stdout.strip().split("] [")
+    if "-1" in cold:
+        pytest.skip("no compiled step path here (libmujoco not bound)")
+    assert cold == "[0, 0" and warm == "1, 1]"

@@ -2,10 +2,12 @@
 
 :func:`process_pool` is the one pool (the sweeps' ``process`` executor and :func:`parallel_map` both use it).
 With ``fork`` the workers inherit what this process holds when the pool starts: imported modules, compiled
-numba kernels (those that cannot be cached on disk too), and the plant cache of
+numba kernels (those that cannot be cached on disk too) and the plant cache of
 :mod:`neurodob.experiments.plants`. ``warm(jobs)``, run here just before the fork, fills those caches once
-for every worker (a sweep passes :func:`neurodob.experiments.sweep.runs.warm_plants`): the plants and kernels
-are then built once per sweep, not once per worker. Jobs may carry a ``cost_hint`` (seconds of work, any
+for every worker and every later pool of this process: :func:`parallel_map` warms the kernels by default
+(:func:`~neurodob.experiments.plants.warm_kernels`: a cold worker spent ~1.3 s importing MuJoCo and numba and
+compiling the substep loop before its first run, in every pool), a sweep builds its plants too
+(:func:`neurodob.experiments.sweep.runs.warm_plants`). Jobs may carry a ``cost_hint`` (seconds of work, any
 scale): the pool hands out the costliest first, so the last job to finish is a short one (the tail)."""
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import signal
 import sys
 from typing import Callable, Iterator, Sequence
 
+from neurodob.experiments.plants import warm_kernels
 
 THREAD_VARS = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
@@ -95,10 +98,10 @@ def imap_unordered(fn: Callable, jobs: Sequence, workers: int,
 
 
 def parallel_map(fn: Callable, jobs: Sequence, workers: int | None = None, desc: str | None = None,
-                 progress: bool = True, warm: Callable[[Sequence], None] | None = None) -> list:
+                 progress: bool = True, warm: Callable[[Sequence], None] | None = warm_kernels) -> list:
     """``[fn(job) for job in jobs]`` over :func:`process_pool` (serial when ``workers == 1``), in order,
     with a tqdm bar. ``fn`` must be a top-level (picklable) function; ``warm(jobs)`` runs here before the
-    fork (see the module's docstring)."""
+    fork (default: :func:`~neurodob.experiments.plants.warm_kernels`, once per process; None: nothing)."""
     from tqdm.auto import tqdm
 
     jobs = list(jobs)

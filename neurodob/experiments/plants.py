@@ -40,6 +40,33 @@ def plant_for(cfg: "PlantConfig", road: "Road"):
     return plant
 
 
+_KERNELS_WARM = False
+
+
+def warm_kernels(jobs=()) -> None:
+    """Compile, in this process, what every plant's first run compiles or loads (once per process): the
+    physics substep loop that calls libmujoco by address (numba cannot cache it on disk: about 0.7 s), the
+    tyre and step kernels and the closed-loop kernel (from numba's disk cache), by building a car of the
+    default profile on map2 and running one control step of LQR on it. A process pool forked
+    afterwards inherits them (:func:`neurodob.experiments.parallel.parallel_map`'s default ``warm``), so its
+    workers start their first plant in ~0.05 s instead of ~1 s. ``jobs`` is ignored (the pool's ``warm``
+    signature)."""
+    global _KERNELS_WARM
+    if _KERNELS_WARM:
+        return
+    from neurodob.controllers import make_controller
+    from neurodob.sim.rollout import rollout
+    from neurodob.road.geometry import load_road
+    from neurodob.vehicle.plant import Plant
+    from neurodob.vehicle.plant_config import load_plant
+
+    cfg = load_plant("default")
+    plant = Plant(cfg, road=load_road("map2"))   # a road: the kernels' types of every run on one
+    rollout(make_controller("lqr", plant=cfg), plant=plant, duration_s=plant.control_timestep_s, seed=0,
+            record_qpos=False)
+    _KERNELS_WARM = True
+
+
 def clear_plant_cache() -> None:
     """Forget the plants this process built (a fresh sweep, or a timed one, builds its own)."""
     _CACHE.clear()

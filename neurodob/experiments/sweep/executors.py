@@ -11,6 +11,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 from neurodob.config import check_range, to_dict
 from neurodob.errors import ConfigError
 from neurodob.experiments.parallel import THREAD_VARS, imap_unordered, one_thread
+from neurodob.experiments.plants import warm_kernels
 from neurodob.experiments.sweep.config import EXECUTORS, RESULTS_FILE, ExecutorUnavailable, SweepConfig
 from neurodob.experiments.sweep.results import _ResultsWriter, read_results
 from neurodob.experiments.sweep.runs import expand, run_one, validate, warm_plants
@@ -97,7 +98,7 @@ def run_jobs(jobs: Sequence, out_dir: str | os.PathLike, fn: Callable[[object], 
     the run; what was written stays). ``progress``: None = a tqdm bar when stderr is a terminal.
     ``warm(jobs)``: run in this process before the process executor forks its pool, to build what every
     worker would otherwise build for itself (default: :func:`~neurodob.experiments.sweep.runs.warm_plants`
-    when ``fn`` is :func:`run_one`). The folder is locked while the jobs run (:func:`neurodob.io.folder_lock`):
+    when ``fn`` is :func:`run_one`, else :func:`~neurodob.experiments.plants.warm_kernels`). The folder is locked while the jobs run (:func:`neurodob.io.folder_lock`):
     a second run on it is refused with one line naming the owner's PID.
     """
     from neurodob.io import check_output, folder_lock, output_folder
@@ -112,8 +113,8 @@ def run_jobs(jobs: Sequence, out_dir: str | os.PathLike, fn: Callable[[object], 
     out = Path(out_dir)
     check_output(out / RESULTS_FILE, what="the results file")
     with output_folder(out), folder_lock(out, "another run", hint=_LOCK_HINT):
-        if warm is None and fn is run_one:
-            warm = warm_plants
+        if warm is None:
+            warm = warm_plants if fn is run_one else warm_kernels
         return _run_jobs_locked(jobs, out, fn, executor, workers, address, progress, on_result, desc, warm)
 
 

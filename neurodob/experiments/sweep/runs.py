@@ -275,8 +275,9 @@ def warm_plants(specs) -> int:
     loop by one control step on the first: a process pool forked afterwards inherits them, so its
     workers neither build a plant nor compile a kernel (the process executor calls it before the fork).
     A spec that does not resolve or build is left to its run, which records why. Returns the plants built."""
-    from neurodob.experiments.plants import MAX_PLANTS, cached_plants, plant_key
+    from neurodob.experiments.plants import MAX_PLANTS, cached_plants, plant_key, warm_kernels
 
+    warm_kernels()
     keys, built = set(), 0
     for spec in specs:
         if len(keys) >= MAX_PLANTS:
