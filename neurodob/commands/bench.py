@@ -10,8 +10,8 @@ def configure(parser) -> None:
     parser.add_argument("--plant", default="default", help="plant profile name or YAML file (default: default)")
     parser.add_argument("--model", default=None,
                         help="NeuroDOB checkpoint to time (default: a network trained here on synthetic data)")
-    parser.add_argument("--skip", default="", help="comma-separated sections not to run: "
-                        "training, inference, render, pool, ray")
+    parser.add_argument("--skip", default="", help="comma-separated sections not to run: training, surface, "
+                        "inference, rl, sensors, render, pool, ray (closed_loop always runs)")
     parser.add_argument("--out", default=None, help="also write the JSON to this file")
     parser.add_argument("--profile", action="store_true",
                         help="instead: cProfile one 20 s closed-loop run and print where the time goes")

@@ -18,7 +18,8 @@
 * NeuroDOB inference per step: the folded, compiled runtime against torch eager at batch 1;
 * training seconds per epoch on ~50k samples (synthetic data: the cost does not depend on the values);
 * render frames/s at 640x480 and MP4 encoding frames/s;
-* process-pool speedup on 2 workers against serial for a small sweep, and Ray's per-task overhead.
+* process-pool speedup on 2 workers against serial for a small sweep, Ray's per-task overhead, and the same
+  sweep through the Ray executor on a local Ray and on a local two-node cluster (``ray_cluster_speedup``).
 
 Timing discipline: every timed block runs with the garbage collector off; single-core blocks are
 timed in thread CPU time (robust on a shared machine), rendering, encoding and the parallel sweeps in
