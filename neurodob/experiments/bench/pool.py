@@ -26,8 +26,9 @@ def machine_busy_s() -> float | None:
         return None
 
 
-def timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None]:
-    """(wall time [s], other processes' CPU use during it [cores]) of the bench sweep."""
+def timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None, float]:
+    """(wall time [s], other processes' CPU use during it [cores], this process's own CPU time during it [s])
+    of the bench sweep."""
     from neurodob.experiments import sweep as sw
 
     sw.clear_plant_cache()  # each executor builds its own plants, as a fresh sweep would
@@ -42,35 +43,39 @@ def timed_sweep(cfg, out: Path, executor: str) -> tuple[float, float | None]:
     if busy0 is not None and executor != "ray":  # ray workers are not our children
         own = sum(own1[:4]) - sum(own0[:4])
         other = max(0.0, (busy1 - busy0 - own) / wall)
-    return wall, other
+    return wall, other, (own1[0] + own1[1]) - (own0[0] + own0[1])
 
 
 def _bench_pool(quick: bool, tmp: Path) -> "Section":
     """Wall time of a small sweep (validation, plant builds, pool start included): serial, then a
-    2-worker process pool, alternating, :data:`MIN_REPEATS` times; the speedups are per pair, medians."""
+    2-worker process pool, alternating, :data:`MIN_REPEATS` times; the speedups are per pair, medians.
+
+    ``process_pool_cpu_bound_speedup`` is the same pair in CPU time (robust to other jobs on the machine): the
+    serial sweep's CPU over the pool sweep's critical path, this process's own CPU during it (validation, the
+    plants and kernels built before the fork, the fork, the records) plus the busiest worker's runs.
+    ``pool_parent_cpu_s`` is that own part."""
     from neurodob.experiments.sweep import RESULTS_FILE, read_results
 
     cfg = pool_sweep_config(quick)
-    serials, pools, bg_s, bg_p, cpu_ratio = [], [], [], [], []
+    serials, pools, bg_s, bg_p, cpu_ratio, parent_cpu = [], [], [], [], [], []
     for rep in range(MIN_REPEATS):
-        serial, bg_serial = timed_sweep(cfg, tmp / f"sweep_serial_{rep}", "serial")
-        pool, bg_pool = timed_sweep(cfg, tmp / f"sweep_process_{rep}", "process")
+        serial, bg_serial, cpu_serial = timed_sweep(cfg, tmp / f"sweep_serial_{rep}", "serial")
+        pool, bg_pool, cpu_parent = timed_sweep(cfg, tmp / f"sweep_process_{rep}", "process")
         serials.append(serial)
         pools.append(pool)
         bg_s.append(bg_serial)
         bg_p.append(bg_pool)
-        # CPU-time view (robust to other jobs): all runs' CPU in the serial sweep over the busiest
-        # worker's CPU in the pool sweep (plant builds included, pool start and parent work left out)
-        cpu_serial = sum(r["timing"]["cpu_s"] for r in read_results(tmp / f"sweep_serial_{rep}" / RESULTS_FILE))
         per_worker: dict = {}
         for r in read_results(tmp / f"sweep_process_{rep}" / RESULTS_FILE):
             per_worker[r["timing"]["pid"]] = per_worker.get(r["timing"]["pid"], 0.0) + r["timing"]["cpu_s"]
-        cpu_ratio.append(cpu_serial / max(per_worker.values()))
+        cpu_ratio.append(cpu_serial / (cpu_parent + max(per_worker.values())))
+        parent_cpu.append(cpu_parent)
     sec = Section({"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s})
     sec.median("pool_serial_s", serials)
     sec.median("pool_2workers_s", pools)
     sec.median("process_pool_speedup", [a / b for a, b in zip(serials, pools)])
     sec.median("process_pool_cpu_bound_speedup", cpu_ratio)
+    sec.median("pool_parent_cpu_s", parent_cpu)
     if all(x is not None for x in bg_s + bg_p):
         sec.median("pool_background_cores_serial", bg_s)
         sec.median("pool_background_cores_pool", bg_p)
