@@ -302,10 +302,11 @@ def warm_plants(specs) -> int:
 def _warm_kernel(spec: RunSpec, cfg, plant) -> None:
     """One control step of ``spec``'s controller on ``plant`` (compiles or loads the closed-loop kernel here)."""
     from neurodob.controllers import make_controller
+    from neurodob.plugins import is_entry
     from neurodob.sim.rollout import rollout
 
-    if spec.controller_name == "driver":
-        return   # a driver controller needs its driver; the kernel loads on the first run instead
+    if spec.controller_name == "driver" or is_entry(spec.controller_name):
+        return   # a driver needs its driver, a plug-in runs in Python: nothing to load (and no user code here)
     ctrl = make_controller(spec.controller_name, plant=cfg, model=spec.model, **json.loads(spec.options_json))
     rollout(ctrl, plant=plant, duration_s=plant.control_timestep_s, seed=spec.seed, record_qpos=False)
 
