@@ -84,24 +84,33 @@ def test_a_pooled_sweep_in_costliest_first_order_gives_the_serial_numbers(tmp_pa
     assert len(pids) == 2 and os.getpid() not in pids
 
 
-def substep_loop_compiled(_job) -> int:
-    """How many compiled versions of the by-address substep loop (numba cannot cache it on disk) this worker
-    holds before it builds any plant."""
-    from neurodob.vehicle import tyre
+def _default_substep_loop():
+    """(module, name) of the compiled substep loop the default car on map2 runs (None off the ``c`` path)."""
+    from neurodob.road.geometry import load_road
+    from neurodob.vehicle.plant import Plant
+    from neurodob.vehicle.plant_config import load_plant
 
-    return 0 if tyre._c_substeps is None else len(tyre._c_substeps.signatures)
+    loop = Plant(load_plant("default"), load_road("map2")).substeps
+    return None if loop.path != "c" else (loop._fn.py_func.__module__, loop._fn.py_func.__name__)
+
+
+def compiled_versions(where) -> int:
+    """How many compiled versions of the numba function ``where`` = (module, name) this process holds."""
+    import importlib
+
+    return len(getattr(importlib.import_module(where[0]), where[1]).signatures)
 
 
 @needs_fork
 def test_parallel_map_workers_inherit_the_kernels_compiled_before_the_fork():
     from neurodob.experiments.plants import warm_kernels
-    from neurodob.vehicle import tyre
 
-    if tyre._c_substeps is None:
-        pytest.skip("no compiled step path here (libmujoco not bound)")
     warm_kernels()
-    assert len(tyre._c_substeps.signatures) >= 1
-    inherited = parallel_map(substep_loop_compiled, [0, 1, 2], workers=2, progress=False)
+    where = _default_substep_loop()
+    if where is None:
+        pytest.skip("no compiled step path here (libmujoco not bound)")
+    assert compiled_versions(where) >= 1
+    inherited = parallel_map(compiled_versions, [where] * 3, workers=2, progress=False)
     assert len(inherited) == 3 and all(n >= 1 for n in inherited)   # compiled before the fork, not in the worker
 
 
@@ -112,17 +121,18 @@ def test_parallel_map_warms_the_kernels_by_default_so_fresh_workers_compile_noth
     import subprocess
     import sys
 
+    where = _default_substep_loop()
+    if where is None:
+        pytest.skip("no compiled step path here (libmujoco not bound)")
     script = (
+        "import importlib\n"
         "from neurodob.experiments.parallel import parallel_map\n"
+        f"WHERE = {where!r}\n"
         "def f(_):\n"
-        "    from neurodob.vehicle import tyre\n"
-        "    return -1 if tyre._c_substeps is None else len(tyre._c_substeps.signatures)\n"
+        "    return len(getattr(importlib.import_module(WHERE[0]), WHERE[1]).signatures)\n"
         "print(parallel_map(f, [0, 1], workers=2, progress=False, warm=None),\n"
         "      parallel_map(f, [0, 1], workers=2, progress=False))\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert out.returncode == 0, out.stderr[-2000:]
-    cold, warm = out.stdout.strip().split("] [")
-    if "-1" in cold:
-        pytest.skip("no compiled step path here (libmujoco not bound)")
-    assert cold == "[0, 0" and warm == "1, 1]"
+    assert out.stdout.split() == ["[0,", "0]", "[1,", "1]"], out.stdout
