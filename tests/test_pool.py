@@ -91,7 +91,12 @@ def _default_substep_loop():
     from neurodob.vehicle.plant_config import load_plant
 
     loop = Plant(load_plant("default"), load_road("map2")).substeps
-    return None if loop.path != "c" else (loop._fn.py_func.__module__, loop._fn.py_func.__name__)
+    if loop.path != "c":
+        return None
+    fn = loop._fn   # the numba function, or a Python closure that calls one (the flat-radial loop)
+    if not hasattr(fn, "py_func"):
+        fn = next(fn.__globals__[n] for n in fn.__code__.co_names if hasattr(fn.__globals__.get(n), "py_func"))
+    return fn.py_func.__module__, fn.py_func.__name__
 
 
 def compiled_versions(where) -> int:
