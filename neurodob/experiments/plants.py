@@ -44,13 +44,13 @@ _KERNELS_WARM = False
 
 
 def warm_kernels(jobs=()) -> None:
-    """Compile, in this process, what every plant's first run compiles or loads (once per process): the
-    physics substep loop that calls libmujoco by address (numba cannot cache it on disk: about 0.7 s), the
-    tyre and step kernels and the closed-loop kernel (from numba's disk cache), by building a car of the
-    default profile on map2 and running one control step of LQR on it. A process pool forked
-    afterwards inherits them (:func:`neurodob.experiments.parallel.parallel_map`'s default ``warm``), so its
-    workers start their first plant in ~0.05 s instead of ~1 s. ``jobs`` is ignored (the pool's ``warm``
-    signature)."""
+    """Import and compile, in this process, what a plant's first run imports, compiles or loads (once per
+    process): MuJoCo, numba and the vehicle modules, the physics substep loop (the plane-contact loop calls
+    libmujoco through ctypes globals and numba cannot cache it on disk: about 0.7 s a process), the tyre and
+    step kernels and the closed-loop kernel (from numba's disk cache), by building a car of the default profile
+    on map2 and running one control step of LQR on it. A process pool forked afterwards inherits them
+    (:func:`neurodob.experiments.parallel.parallel_map`'s default ``warm``): its workers started their first
+    plant after ~1.3 s of this, now after none. ``jobs`` is ignored (the pool's ``warm`` signature)."""
     global _KERNELS_WARM
     if _KERNELS_WARM:
         return
