@@ -5,6 +5,8 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
+
 from neurodob.experiments.bench.core import MIN_REPEATS, ROAD, Context, Section
 
 
@@ -53,11 +55,13 @@ def _bench_pool(quick: bool, tmp: Path) -> "Section":
     ``process_pool_cpu_bound_speedup`` is the same pair in CPU time (robust to other jobs on the machine): the
     serial sweep's CPU over the pool sweep's critical path, this process's own CPU during it (validation, the
     plants and kernels built before the fork, the fork, the records) plus the busiest worker's runs.
-    ``pool_parent_cpu_s`` is that own part."""
+    ``pool_parent_cpu_s`` is that own part. ``pool_run_cpu_over_serial``: a run's CPU time in the pool over the
+    same run's alone (medians; above 1 when two busy cores slow each other: shared cache, memory, clock), which
+    no start-up work can win back."""
     from neurodob.experiments.sweep import RESULTS_FILE, read_results
 
     cfg = pool_sweep_config(quick)
-    serials, pools, bg_s, bg_p, cpu_ratio, parent_cpu = [], [], [], [], [], []
+    serials, pools, bg_s, bg_p, cpu_ratio, parent_cpu, run_cpu = [], [], [], [], [], [], []
     for rep in range(MIN_REPEATS):
         serial, bg_serial, cpu_serial = timed_sweep(cfg, tmp / f"sweep_serial_{rep}", "serial")
         pool, bg_pool, cpu_parent = timed_sweep(cfg, tmp / f"sweep_process_{rep}", "process")
@@ -66,16 +70,20 @@ def _bench_pool(quick: bool, tmp: Path) -> "Section":
         bg_s.append(bg_serial)
         bg_p.append(bg_pool)
         per_worker: dict = {}
-        for r in read_results(tmp / f"sweep_process_{rep}" / RESULTS_FILE):
+        pooled = read_results(tmp / f"sweep_process_{rep}" / RESULTS_FILE)
+        for r in pooled:
             per_worker[r["timing"]["pid"]] = per_worker.get(r["timing"]["pid"], 0.0) + r["timing"]["cpu_s"]
         cpu_ratio.append(cpu_serial / (cpu_parent + max(per_worker.values())))
         parent_cpu.append(cpu_parent)
+        alone = [r["timing"]["cpu_s"] for r in read_results(tmp / f"sweep_serial_{rep}" / RESULTS_FILE)]
+        run_cpu.append(float(np.median([r["timing"]["cpu_s"] for r in pooled]) / np.median(alone)))
     sec = Section({"pool_sweep_runs": cfg.n_runs, "pool_sweep_run_s": cfg.duration_s})
     sec.median("pool_serial_s", serials)
     sec.median("pool_2workers_s", pools)
     sec.median("process_pool_speedup", [a / b for a, b in zip(serials, pools)])
     sec.median("process_pool_cpu_bound_speedup", cpu_ratio)
     sec.median("pool_parent_cpu_s", parent_cpu)
+    sec.median("pool_run_cpu_over_serial", run_cpu)
     if all(x is not None for x in bg_s + bg_p):
         sec.median("pool_background_cores_serial", bg_s)
         sec.median("pool_background_cores_pool", bg_p)

@@ -54,6 +54,7 @@ _ROWS = (
     ("process pool, 2 workers", "process_pool_speedup", "x serial", "pool_serial_s", "s serial"),
     ("  from CPU time (idle machine)", "process_pool_cpu_bound_speedup", "x serial", "pool_parent_cpu_s",
      "s CPU in the parent"),
+    ("  a run's CPU in the pool over alone", "pool_run_cpu_over_serial", "x", None, None),
     ("  other jobs' CPU meanwhile", "pool_background_cores_pool", "cores busy (pool run)", "pool_background_cores_serial", "cores, serial run"),
     ("Ray local, 2 workers", "ray_speedup", "x serial", "ray_start_s", "s start, not counted"),
     ("Ray two-node local cluster", "ray_cluster_speedup", "x serial", "ray_cluster_start_s", "s start, not counted"),
