@@ -197,7 +197,7 @@ def test_mismatch_fields_keep_old_run_ids_and_change_only_the_plant():
 
 
 def test_lane_departures_count_each_excursion_once():
-    from neurodob.experiments.sweep.runs import lane_departures
+    from neurodob.sim.termination import lane_departures
 
     e = [0.0, 0.95, 1.0, 0.2, -0.95, -0.3, 0.92, 0.93]
     d = lane_departures(e, 0.9, 0.01)

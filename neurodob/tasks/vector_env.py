@@ -231,14 +231,15 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
                 try:
                     plant.step(u)
                 except PlantDivergence as exc:
-                    reason = physics.termination_reason = f"diverged: {exc}"
+                    reason = physics.termination_reason = Termination.DIVERGED
+                    physics.termination_detail = str(exc)
                 else:
                     new = physics._scratch
                     plant.observation(new, physics._preview_m)
                     v = new.tolist()
                     if not isfinite(sum(v)) and not np.isfinite(new).all():
-                        reason = physics.termination_reason = \
-                            f"diverged: non-finite observation at t = {plant.time_s:.2f} s"
+                        reason = physics.termination_reason = Termination.DIVERGED
+                        physics.termination_detail = f"non-finite observation at t = {plant.time_s:.2f} s"
                     else:
                         physics._scratch = physics._signals
                         physics._signals = new
@@ -246,7 +247,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
                         physics._n_steps += 1
             v = vals[i] = physics._vals
             # LaneKeeping.get_reward
-            if reason is not None and reason.startswith("diverged"):
+            if reason is Termination.DIVERGED:
                 rewards[i] = 0.0
             else:
                 ey = v[EY] / _REWARD_E_Y_M
@@ -261,7 +262,7 @@ class LaneKeepingVectorEnv(gym.vector.VectorEnv):
                 physics.termination_reason = Termination.LEFT_LANE
                 discount = 0.0
             elif physics.plant.road_done:
-                physics.termination_reason = "end_of_road"
+                physics.termination_reason = Termination.END_OF_ROAD
                 discount = 1.0
             else:
                 i += 1

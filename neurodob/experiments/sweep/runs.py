@@ -334,7 +334,7 @@ def run_one(spec: RunSpec) -> dict:
             from neurodob.sensing import sensing_metrics
 
             metrics.update(sensing_metrics(traj))
-        metrics.update(lane_departures(traj.e_y_m, lane_limit_m(plant), plant.control_timestep_s))
+        # lane_departures and time_out_of_lane_s come with trajectory_metrics (neurodob.sim.termination)
         timing = {k: metrics.pop(k) for k in _TIMING_KEYS if k in metrics}
         timing["rollout_wall_s"] = traj.info.get("wall_time_s")
         rec.update(status="ok", metrics=_jsonable(metrics))
@@ -347,24 +347,6 @@ def run_one(spec: RunSpec) -> dict:
     timing["pid"] = os.getpid()
     rec["timing"] = _jsonable(timing)
     return rec
-
-
-def lane_limit_m(plant) -> float:
-    """|e_y| beyond which the car's body crosses a lane line [m] (the lane_keeping tasks' limit:
-    :func:`neurodob.sim.termination.plant_lane_limit_m`, which imports no dm_control)."""
-    from neurodob.sim.termination import plant_lane_limit_m
-
-    return plant_lane_limit_m(plant)
-
-
-def lane_departures(e_y_m, limit_m: float, dt_s: float) -> dict:
-    """``lane_departures``: how many times |e_y| went beyond ``limit_m`` (each excursion counts once);
-    ``time_out_of_lane_s``: how long it stayed there [s]."""
-    import numpy as np
-
-    out = np.abs(np.asarray(e_y_m)) > limit_m
-    starts = int(out[0]) + int(np.count_nonzero(out[1:] & ~out[:-1])) if len(out) else 0
-    return {"lane_departures": starts, "time_out_of_lane_s": float(np.count_nonzero(out) * dt_s)}
 
 
 def _jsonable(d: dict) -> dict:
