@@ -43,9 +43,9 @@ __all__ = ["compiled_reason", "run_compiled", "KERNEL_ENV"]
 # controller kinds (the DOB is a flag on top of the first three)
 C_LQR, C_LQR_FF, C_PREVIEW, C_NEURODOB = range(4)
 # run status
-ST_TIME, ST_END, ST_LEFT_LANE, ST_BAD_CMD, ST_DIVERGED = range(5)
-_ENDS = (Termination.TIME_LIMIT, Termination.END_OF_ROAD, Termination.LEFT_LANE)   # by status ST_TIME .. ST_LEFT_LANE
-_left_lane = njit(cache=True)(left_lane)   # the one lane-departure test, compiled
+ST_TIME, ST_END, ST_BEYOND, ST_BAD_CMD, ST_DIVERGED = range(5)   # ST_BEYOND: |e_y| past the run's end limit
+_ENDS = (Termination.TIME_LIMIT, Termination.END_OF_ROAD)   # by status ST_TIME, ST_END
+_left_lane = njit(cache=True)(left_lane)   # the one departure test of neurodob.sim.termination, compiled
 
 # controller parameters CP (float64): gains k1..k4, c0, c2, then the observer's or the network's
 CP_K1, CP_K2, CP_K3, CP_K4, CP_C0, CP_C2 = range(6)
@@ -201,10 +201,10 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
              hub_pos, susp_axis, susp_qadr, centres, normals, gaps, obs, obs_log, cmd_log, tyre_log, qpos_log):
     """Up to ``n`` control steps of the lean runner's loop from the observation ``obs`` (already taken).
 
-    Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_LEFT_LANE (left the lane),
+    Returns ``(steps, status, last command)``; status ST_TIME, ST_END (end of road), ST_BEYOND (past the end limit: the lane's or the road's),
     ST_BAD_CMD (non-finite command: nothing of that step reached the plant) or ST_DIVERGED."""
     record = PP[PP_RECORD] != 0.0
-    lane_limit = PP[PP_OFF_LIMIT]   # where the run ends [m]: the lane's or the road's limit (rollout)
+    end_limit = PP[PP_OFF_LIMIT]   # where the run ends [m]: the lane's or the road's limit (rollout)
     nq = qpos.shape[0]
     k = 0
     u = 0.0
@@ -227,8 +227,8 @@ def run_loop(n, ptrs, sensordata, site_xmat, xfrc, qpos, qvel, ctrl, xmat, warn,
                           buf, starts, signs, hub_pos, susp_axis, susp_qadr, centres, normals, gaps):
             return k, ST_DIVERGED, u
         observe_flat(qpos, qvel, xmat, PP, PX, G, E, SS, K, DK, obs)
-        if _left_lane(obs[S.E_Y], lane_limit):   # the precedence of neurodob.sim.termination
-            return k, ST_LEFT_LANE, u
+        if _left_lane(obs[S.E_Y], end_limit):   # the precedence of neurodob.sim.termination
+            return k, ST_BEYOND, u
         if PX[PX_TR_DONE] != 0.0:
             return k, ST_END, u
     return k, ST_TIME, u
@@ -406,11 +406,11 @@ def _plant_step_method():
     return Plant.step
 
 
-def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: float, beyond: Termination, obs, obs_log,
+def run_compiled(controller, plant, n: int, preview_m: float, end_limit_m: float, beyond: Termination, obs, obs_log,
                  cmd_log, tyre_log, qpos_log, record_qpos: bool) -> tuple[int, Termination]:
     """The lean runner's loop in one compiled call (``compiled_reason(...)`` must be None): fills the logs
     from row 0, leaves the plant and the controller exactly as the Python loop would; returns
-    ``(steps, termination)`` (a :class:`~neurodob.sim.termination.Termination`; ``lane_limit_m``: |e_y| [m]
+    ``(steps, termination)`` (a :class:`~neurodob.sim.termination.Termination`; ``end_limit_m``: |e_y| [m]
     beyond which the run ends, the lane's or the road's limit of :mod:`neurodob.sim.termination`, and ``beyond`` the
     reason it then ends with). Raises what the Python loop raises: :class:`~neurodob.errors.InputError`
     for a non-finite command, :class:`~neurodob.vehicle.plant.PlantDivergence` when the physics diverges."""
@@ -418,7 +418,7 @@ def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: floa
     from neurodob.vehicle.plant import PlantDivergence
 
     CI, CP, CS, net, extra, write_ctrl = _controller_spec(controller)
-    A = PlantArrays(plant, preview_m, lane_limit_m, record_qpos)
+    A = PlantArrays(plant, preview_m, end_limit_m, record_qpos)
     A.load()
     A.gusts_until(plant.time_s + (n + 1) * plant.control_timestep_s + WIND_MARGIN_S)  # the gusts the run can meet
     d = plant.data
@@ -434,4 +434,4 @@ def run_compiled(controller, plant, n: int, preview_m: float, lane_limit_m: floa
         raise InputError(f"steering command must be finite, got {float(u)!r}")
     if status == ST_DIVERGED:
         raise PlantDivergence(f"physics diverged at t = {plant.time_s:.2f} s (non-finite state or bad acceleration)")
-    return k, beyond if status == ST_LEFT_LANE else _ENDS[status]
+    return k, beyond if status == ST_BEYOND else _ENDS[status]
