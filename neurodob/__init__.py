@@ -12,7 +12,8 @@ The public API is flat: every name below loads its module on first use, so `impo
   (a built-in name, or a plug-in `FILE.py:Class` / `package.module:Class`); `load_driver` (a profile
   `"D0"` ... `"D9"`, a YAML file or a plug-in) and `make_driver` (that specification built for a plant).
 * Runs: `rollout` (the lean closed-loop runner, no dm_control in the loop) returns a `Trajectory`;
-  `trajectory_metrics` gives its e_y, e_psi and steering metrics; `evaluate` is what `neurodob evaluate`
+  `trajectory_metrics` gives its e_y, e_psi and steering metrics; `Termination` is why a run or an episode
+  ended (a ``str`` enum: ``off_road``, ``left_lane``, ...); `evaluate` is what `neurodob evaluate`
   runs (names or files in, the metrics dict out); `load_sensors` reads a sensor profile for
   `rollout(..., sensors=...)`.
 * Tasks: `neurodob.tasks`, the dm_control suite (`neurodob.tasks.load("lane_keeping", "map2")`).
@@ -42,6 +43,7 @@ _WHERE = {
     "rollout": "neurodob.sim.rollout",
     "Trajectory": "neurodob.sim.rollout",
     "trajectory_metrics": "neurodob.sim.rollout",
+    "Termination": "neurodob.sim.termination",
     "evaluate": "neurodob.commands.evaluate",
     "load_sensors": "neurodob.sensing",
 }

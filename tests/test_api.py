@@ -12,7 +12,7 @@ import pytest
 import neurodob
 
 API = ["Plant", "PlantConfig", "load_plant", "Road", "load_road", "Controller", "Driver", "make_controller",
-       "make_driver", "load_driver", "rollout", "evaluate", "Trajectory", "trajectory_metrics", "load_sensors",
+       "make_driver", "load_driver", "rollout", "evaluate", "Trajectory", "trajectory_metrics", "Termination", "load_sensors",
        "tasks"]
 
 
