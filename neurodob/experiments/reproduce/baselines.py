@@ -362,12 +362,9 @@ def run_sections(c, models: dict, workers=None, progress: bool = True) -> dict:
     """Both sections for a :class:`ReproduceConfig` ``c`` (quick: short runs, a few roads). ``models``:
     NeuroDOB checkpoints by group, one per training seed: ``{"neurodob": [...]}`` (the paper's recipe), and
     any other method's under its own key (e.g. the closed-loop method's)."""
-    import resource
     import time
 
-    def cpu() -> float:
-        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    from neurodob.experiments.reproduce.jobs import cpu_time_s as cpu
 
     mr_cfg = ManyRoadsConfig.quick() if c.quick else ManyRoadsConfig()
     t0, c0 = time.perf_counter(), cpu()

@@ -68,6 +68,14 @@ class PersonalJob:
     logs: tuple[str, ...]
 
 
+def cpu_time_s() -> float:
+    """CPU time [s] of this process and its finished children (user + system)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def sensors_of(name: str | None):
     """The :class:`~neurodob.sensing.SensorConfig` a job's ``sensors`` names (None: the true state)."""
     if name is None:

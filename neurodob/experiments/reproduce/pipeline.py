@@ -11,11 +11,10 @@ import numpy as np
 from neurodob.io import atomic_write
 from neurodob.experiments.reproduce.config import CASES, CONTROLLERS, ReproduceConfig, diagonal_best
 from neurodob.experiments.reproduce.figures import make_figures, make_video
-from neurodob.experiments.reproduce.jobs import (CollectJob, EvalJob, PersonalJob, TrainJob, collect_job, eval_job,
-                                                 personal_job, train_job)
+from neurodob.experiments.reproduce.jobs import (CollectJob, EvalJob, PersonalJob, TrainJob, collect_job, cpu_time_s,
+                                                 eval_job, personal_job, train_job)
 from neurodob.experiments.reproduce.baselines import run_sections, section_figures
 from neurodob.experiments.reproduce.closed_loop import closed_loop_figure, closed_loop_section, learn_job, learn_jobs
-from neurodob.experiments.reproduce.closed_loop.section import cpu_time_s
 from neurodob.experiments.reproduce.report import render_report
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from neurodob import signals as S
+from neurodob.experiments.reproduce.jobs import cpu_time_s
 from neurodob.experiments.reproduce.closed_loop.jobs import (PERTURB_RAD, DriveJob, LearnJob, StabilityJob, state_ranges,
                                                              drive_job, learn_job, ours_drivers, seeded_test_roads,
                                                              stability_job)
@@ -27,14 +28,6 @@ def summary_stats(v) -> dict:
         return {"mean": None, "std": None, "max": None, "values": []}
     return {"mean": float(np.mean(v)), "std": float(np.std(v, ddof=1)) if len(v) > 1 else 0.0,
             "max": float(np.max(v)), "values": [float(x) for x in v]}
-
-
-def cpu_time_s() -> float:
-    """CPU time [s] of this process and its finished children (user + system)."""
-    import resource
-
-    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _rounds(c) -> int:
